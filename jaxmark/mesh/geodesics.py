@@ -1,0 +1,44 @@
+"""Geodesic distance by libigl's heat method (Crane, Weischedel, Wardetzky 2013).
+
+``HeatGeodesics(V, F)`` runs ``igl.heat_geodesics_precompute`` once per mesh
+(factorizing the heat and Poisson systems); ``distance(source)`` is then one
+``igl.heat_geodesics_solve`` per source vertex. The heat method's distance at
+its own source is about +-2e-4 rather than 0 (FACTS.md); it is subtracted.
+The mesh must have no unreferenced vertices (libigl's precompute fails).
+"""
+
+from __future__ import annotations
+
+import igl
+import numpy as np
+
+
+class HeatGeodesics:
+    """Prefactored heat-method distances on one mesh (V (n, 3), F (m, 3))."""
+
+    def __init__(self, vertices: np.ndarray, faces: np.ndarray):
+        self._data = igl.HeatGeodesicsData()
+        v = np.ascontiguousarray(vertices, dtype=np.float64)
+        f = np.ascontiguousarray(faces, dtype=np.int64)
+        try:
+            igl.heat_geodesics_precompute(v, f, self._data)
+        except Exception as exc:  # libigl raises a bare RuntimeError
+            raise ValueError(f"heat-geodesic precomputation failed on this mesh: {exc}") from exc
+        self.n_vertices = len(v)
+        self._cache: dict[int, np.ndarray] = {}
+
+    def distance(self, source: int) -> np.ndarray:
+        """Geodesic distance (n,) from one vertex, zero at the source."""
+        source = int(source)
+        d = self._cache.get(source)
+        if d is None:
+            d = igl.heat_geodesics_solve(self._data, np.array([source], dtype=np.int64))
+            d = d - d[source]
+            self._cache[source] = d
+        return d
+
+    def distance_from_point(self, face_vertices: np.ndarray, bary: np.ndarray) -> np.ndarray:
+        """Distance (n,) from a point inside a face, as the barycentric blend of the
+        distances from the face's three vertices. Continuous as the point crosses
+        an edge, so the patch layout never jumps when the point moves."""
+        return sum(b * self.distance(v) for v, b in zip(face_vertices, bary, strict=True))

@@ -1,0 +1,86 @@
+"""Intensive smoothing of the analysis copy (Section IV.A, eq. 23).
+
+The operator depends on the connectivity only (uniform "umbrella" weights
+w_ij = 1 / deg(j), eq. 23), never on the geometry: a prototype found that
+geometry-dependent (cotangent) weights made the parameterisation unstable
+under 0.3% noise (7% coefficient change, against 1.6% with uniform weights).
+Because the weights are fixed, smoothing is a fixed LINEAR map of the vertex
+positions, built once per connectivity (:class:`Smoother`) and applied many
+times; in the embedding loop the map is the same at every iteration.
+
+Two filters are offered:
+
+``"implicit"`` (default)
+    One backward-Euler step of the umbrella flow of size ``t``:
+    ``(D + t (D - A)) Y = D X``, prefactored (sparse LU of an SPD matrix).
+    Attenuates graph frequency k by 1 / (1 + t k): a strong low-pass.
+``"taubin"``
+    ``iterations`` passes of Taubin's lambda|mu filter (lambda = 0.6,
+    pass band k_PB = 0.1), which keeps the low frequencies and the volume.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from jaxmark.mesh.geometry import adjacency
+
+
+@dataclass(frozen=True)
+class SmoothingParams:
+    """How the analysis copy is smoothed.
+
+    Attributes:
+        method: "implicit" or "taubin".
+        strength: the time step t of the implicit filter.
+        iterations: Taubin passes.
+        lam, k_pb: Taubin's lambda and pass band.
+    """
+
+    method: str = "implicit"
+    strength: float = 200.0
+    iterations: int = 100
+    lam: float = 0.6
+    k_pb: float = 0.1
+
+    def __post_init__(self):
+        if self.method not in ("implicit", "taubin"):
+            raise ValueError(f"smoothing method must be 'implicit' or 'taubin', not {self.method!r}")
+        if not self.strength > 0 or self.iterations < 0:
+            raise ValueError("smoothing strength must be > 0 and iterations >= 0")
+
+
+class Smoother:
+    """A fixed linear smoothing operator for one connectivity.
+
+    ``Smoother(n_vertices, faces, params)(X)`` returns the smoothed (n, 3) positions.
+    """
+
+    def __init__(self, n_vertices: int, faces: np.ndarray, params: SmoothingParams):
+        self.params = params
+        a = adjacency(n_vertices, faces)
+        deg = np.asarray(a.sum(axis=1)).ravel()
+        if np.any(deg == 0):
+            raise ValueError("mesh has isolated vertices; remove unreferenced vertices first")
+        self._deg = deg
+        if params.method == "implicit":
+            d = sp.diags(deg)
+            system = (d + params.strength * (d - a)).tocsc()
+            self._lu = spla.splu(system)
+        else:
+            self._walk = (sp.diags(1.0 / deg) @ a).tocsr()
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        p = self.params
+        if p.method == "implicit":
+            return self._lu.solve(self._deg[:, None] * x)
+        mu = 1.0 / (p.k_pb - 1.0 / p.lam)
+        y = np.array(x, dtype=np.float64, copy=True)
+        for _ in range(p.iterations):
+            y = y + p.lam * (self._walk @ y - y)
+            y = y + mu * (self._walk @ y - y)
+        return y

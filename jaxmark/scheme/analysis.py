@@ -1,0 +1,151 @@
+"""The blind analysis of a mesh with a key (Sections IV.A-C), shared by the
+embedder and the detector.
+
+``Analyzer`` holds what depends only on the connectivity (the analysed
+component, the hole filling, the smoothing operator); ``Analyzer.analyze(X,
+streams)`` runs, for vertex positions X of that connectivity:
+
+1. smoothing of the hole-filled copy, the normalization frame from it (IV.A);
+2. heat-geodesic precomputation on the smoothed normalized copy;
+3. the key's candidate patches, tried in order, until K charts are accepted (IV.B);
+4. the spheroidal heights u of the ORIGINAL normalized vertices (eq. 28) and
+   each patch's linear map B, so that its coefficients are B @ u (IV.C).
+
+Every step is deterministic: the same positions and key give bit-identical
+coefficients.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from jaxmark.mesh.frame import Frame, normalization_frame
+from jaxmark.mesh.geodesics import HeatGeodesics
+from jaxmark.mesh.geometry import connected_components, face_normals_areas
+from jaxmark.mesh.holes import fill_holes
+from jaxmark.mesh.smoothing import Smoother
+from jaxmark.scheme.charts import build_chart
+from jaxmark.scheme.layout import draw_candidates, first_hit
+from jaxmark.scheme.params import Params
+from jaxmark.scheme.sampling import PatchMap, analysed_indices, patch_map
+from jaxmark.spheroidal.coordinates import cartesian_to_jacobi
+from jaxmark.spheroidal.legendre import n_coefs
+
+
+class Analysis(NamedTuple):
+    """What the analysis of one mesh with one key gives.
+
+    Attributes:
+        frame: the normalization frame (from the smoothed copy).
+        patch_ids: (K,) indices of the accepted candidates (they pick the rows
+            of the key's watermark sequences).
+        radii: (K,) L_M of the accepted patches.
+        centres: (K, 3) centres on the smoothed normalized mesh.
+        coeffs: (K, (N_H+1)^2) coefficients; only n >= 1, n + m even are nonzero.
+        maps: per patch, the linear map from u to its coefficients.
+        jacobi: (lam, phi, u) of the analysed vertices, each (n,), in the frame.
+        smoothed: (n_filled, 3) the smoothed normalized copy (filled mesh).
+    """
+
+    frame: Frame
+    patch_ids: np.ndarray
+    radii: np.ndarray
+    centres: np.ndarray
+    coeffs: np.ndarray
+    maps: list
+    jacobi: tuple
+    smoothed: np.ndarray
+
+
+class PatchError(ValueError):
+    """Fewer patches could be placed than the scheme needs."""
+
+
+class Analyzer:
+    """Connectivity-dependent parts of the analysis, built once per mesh.
+
+    Args:
+        n_vertices: vertex count of the mesh (unreferenced vertices included).
+        faces: (m, 3) faces.
+        params: the scheme's parameters.
+
+    Only the largest connected component is analysed (and watermarked);
+    ``self.vertices`` are its vertex indices in the mesh.
+    """
+
+    def __init__(self, n_vertices: int, faces: np.ndarray, params: Params):
+        self.params = params
+        labels = connected_components(n_vertices, faces)
+        face_label = labels[faces[:, 0]]
+        main = np.bincount(face_label).argmax()
+        keep_faces = faces[face_label == main]
+        self.vertices = np.unique(keep_faces)
+        remap = np.full(n_vertices, -1, dtype=np.int64)
+        remap[self.vertices] = np.arange(len(self.vertices))
+        self.faces = remap[keep_faces]
+        if len(self.vertices) < 200:
+            raise ValueError(
+                f"mesh has {len(self.vertices)} vertices in its largest component; "
+                "the scheme needs at least 200"
+            )
+        self.fill = fill_holes(len(self.vertices), self.faces)
+        self.smoother = Smoother(self.fill.n_vertices, self.fill.faces, params.smoothing)
+        self.rows = analysed_indices(params.n_high)
+
+    def analyze(self, x: np.ndarray, streams) -> Analysis:
+        """Analyse positions x (len(self.vertices), 3) with the key's streams."""
+        p = self.params
+        filled = self.fill.lift @ x
+        smooth = self.smoother(filled)
+        frame = normalization_frame(smooth, self.fill.faces)
+        y = frame.apply(smooth)
+        normals, areas = face_normals_areas(y, self.fill.faces)
+        geo = HeatGeodesics(y, self.fill.faces)
+        cand = draw_candidates(streams, p.n_candidates, p.radius_min, p.radius_max)
+        ids, charts = [], []
+        for j in range(p.n_candidates):
+            hit = first_hit(y, self.fill.faces, cand.directions[j])
+            if hit is None:
+                continue
+            face, bary, _ = hit
+            centre = bary @ y[self.fill.faces[face]]
+            r = cand.radii[j]
+            if any(
+                np.linalg.norm(centre - c.centre) < p.min_centre_separation * (r + c.radius)
+                for c in charts
+            ):
+                continue
+            chart = build_chart(
+                y, self.fill.faces, normals, areas, geo, face, bary, r,
+                cand.references[j], p.fold_ratio,
+            )  # fmt: skip
+            if chart is None:
+                continue
+            ids.append(j)
+            charts.append(chart)
+            if len(charts) == p.n_patches:
+                break
+        if len(charts) < p.n_patches:
+            raise PatchError(
+                f"only {len(charts)} of {p.n_patches} patches could be placed on this mesh"
+            )
+        xn = frame.apply(x)
+        lam, phi, u = (np.asarray(a) for a in cartesian_to_jacobi(xn, p.eps))
+        maps: list[PatchMap] = []
+        coeffs = np.zeros((p.n_patches, n_coefs(p.n_high)))
+        for k, chart in enumerate(charts):
+            pm = patch_map(chart, self.fill.faces, self.fill.lift, p.n_high, p.taper)
+            maps.append(pm)
+            coeffs[k, self.rows] = pm.matrix @ u[pm.columns]
+        return Analysis(
+            frame=frame,
+            patch_ids=np.array(ids),
+            radii=np.array([c.radius for c in charts]),
+            centres=np.array([c.centre for c in charts]),
+            coeffs=coeffs,
+            maps=maps,
+            jacobi=(lam, phi, u),
+            smoothed=y,
+        )

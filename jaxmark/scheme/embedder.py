@@ -1,0 +1,144 @@
+"""The closed-loop embedder (Section IV.D, made to agree with blind detection).
+
+The paper embeds in one shot: quantize the coefficients (eq. 49), synthesize
+the differences (eq. 51) and move the vertices along u (eqs 52-53). Blind
+re-analysis of the result then misses the lattice, because the watermark
+itself moves the smoothed copy, the normalization and the charts. Here
+embedding solves for the mesh whose blind analysis lands on the targets:
+
+* targets: the lattice points of eq. 49, fixed once from the analysis of the
+  original mesh (coefficients below t_min keep their value);
+* step: with the current analysis (charts frozen), coefficients are exactly
+  linear in the vertices' u, c = B u; the step is the minimum-norm change of u
+  (in the vertex-area metric) that hits every target of every patch at once,
+  du = M^-1 B^T (B M^-1 B^T)^-1 (t - c). Overlapping patches are thus
+  handled exactly, by one joint solve, rather than in the paper's order.
+  Vertices move along their spheroidal height only (eq. 53), so the ratio of
+  du to the synthesized difference is a smooth weight; displacement fades to
+  zero at the patch border with the analysis taper;
+* loop: re-analyse (new smoothing, frame, geodesics, charts, B) and repeat,
+  with Anderson acceleration of the fixed-point map, until the blind detector
+  itself reports D_L and D_H above ``params.target_ratio``. The iterate
+  returned is the best one seen, and its detection figures are those that
+  ``detect`` will report on it.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import scipy.linalg as sla
+
+from jaxmark.mesh.geometry import vertex_areas
+from jaxmark.scheme.analysis import Analyzer
+from jaxmark.scheme.keys import watermark_sequence
+from jaxmark.scheme.lattice import embed_coefficients
+from jaxmark.scheme.statistics import detection_ratio
+from jaxmark.spheroidal.coordinates import jacobi_to_cartesian
+from jaxmark.spheroidal.legendre import degrees_orders
+
+
+class EmbedTrace(NamedTuple):
+    """Per iteration: D_L, D_H, the largest relative target residual, RMS step."""
+
+    d_low: list
+    d_high: list
+    max_rel_residual: list
+    rms_step: list
+
+
+def strengths(params) -> np.ndarray:
+    """c_nm for every flat coefficient index ((N_H+1)^2,)."""
+    n, _ = degrees_orders(params.n_high)
+    return np.where(n <= params.n_low, params.strength, params.c_high)
+
+
+def watermarks(streams, params) -> np.ndarray:
+    """The key's watermark sequences, one row per candidate patch."""
+    return np.asarray(watermark_sequence(streams, params.n_candidates, params.n_high))
+
+
+def ratios(coeffs, w, params):
+    """The detector's statistics for coefficients (K, n_coef) and watermarks (K, n_coef)."""
+    return detection_ratio(
+        coeffs, w, strengths(params), params.t_min, params.n_low, params.n_high
+    )
+
+
+def closed_loop(analyzer: Analyzer, x0: np.ndarray, streams, verbose=None):
+    """Embed into positions x0 (n, 3) of ``analyzer``'s vertices; returns (x, trace)."""
+    p = analyzer.params
+    rows = analyzer.rows
+    cvec = strengths(p)
+    w_all = watermarks(streams, p)
+    a = analyzer.analyze(x0, streams)
+    mass = vertex_areas(a.frame.apply(x0), analyzer.faces)
+    targets: dict[int, np.ndarray] = {}
+
+    def target_for(j, coeffs):
+        if j not in targets:
+            t, moved = (np.asarray(v) for v in embed_coefficients(coeffs, w_all[j], cvec, p.t_min))
+            targets[j] = np.where(moved, t, coeffs)
+        return targets[j]
+
+    trace = EmbedTrace([], [], [], [])
+    x = x0.copy()
+    best = (-np.inf, x0)
+    hist_x, hist_g = [], []
+    for it in range(p.max_iterations + 1):
+        if it > 0:
+            a = analyzer.analyze(x, streams)
+        stats = ratios(a.coeffs, w_all[a.patch_ids], p)
+        score = min(float(stats.d_low), float(np.nan_to_num(stats.d_high, nan=1.0)))
+        resid = np.stack(
+            [target_for(j, a.coeffs[k] if it else a.coeffs[k])[rows] - a.coeffs[k, rows]
+             for k, j in enumerate(a.patch_ids)]
+        )  # fmt: skip
+        tmag = np.stack([np.abs(targets[j][rows]) for j in a.patch_ids])
+        big = tmag >= p.t_min
+        rel = float(np.max(np.abs(resid[big]) / tmag[big])) if big.any() else 0.0
+        trace.d_low.append(float(stats.d_low))
+        trace.d_high.append(float(stats.d_high))
+        trace.max_rel_residual.append(rel)
+        if verbose:
+            verbose(f"iter {it}: D_L={stats.d_low:.5f} D_H={stats.d_high:.5f} max rel {rel:.2e} ids {a.patch_ids}")
+        if score > best[0]:
+            best = (score, x.copy())
+        if score >= p.target_ratio or it == p.max_iterations:
+            trace.rms_step.append(0.0)
+            break
+        g, du = gauss_newton_step(a, resid, mass, len(rows), p.eps, x)
+        trace.rms_step.append(float(np.sqrt(np.mean(du**2))))
+        # Anderson acceleration (type II) of the fixed-point map x -> x + g(x).
+        hist_x.append(x.copy())
+        hist_g.append(g.copy())
+        hist_x, hist_g = hist_x[-(p.anderson_memory + 1) :], hist_g[-(p.anderson_memory + 1) :]
+        if len(hist_x) > 1 and p.anderson_memory > 0:
+            dx = np.stack([(hist_x[i + 1] - hist_x[i]).ravel() for i in range(len(hist_x) - 1)], 1)
+            dg = np.stack([(hist_g[i + 1] - hist_g[i]).ravel() for i in range(len(hist_g) - 1)], 1)
+            gamma = np.linalg.lstsq(dg, g.ravel(), rcond=None)[0]
+            x = x + g - ((dx + dg) @ gamma).reshape(x.shape)
+        else:
+            x = x + g
+    return best[1], trace
+
+
+def gauss_newton_step(a, resid, mass, n_rows, eps, x):
+    """The minimum-norm displacement (n, 3) that moves every patch's coefficients
+    by ``resid`` (K, n_rows) with the charts of analysis ``a`` frozen; also du."""
+    du_cols = np.unique(np.concatenate([m.columns for m in a.maps]))
+    pos = np.searchsorted(du_cols, np.arange(len(x)))
+    bmat = np.zeros((len(a.maps) * n_rows, len(du_cols)))
+    for k, m in enumerate(a.maps):
+        bmat[k * n_rows : (k + 1) * n_rows, pos[m.columns]] = m.matrix
+    minv = 1.0 / mass[du_cols]
+    gram = (bmat * minv) @ bmat.T
+    gram[np.diag_indices_from(gram)] += 1e-14 * np.trace(gram) / len(gram)
+    y = sla.cho_solve(sla.cho_factor(gram), resid.ravel())
+    du = minv * (bmat.T @ y)
+    lam, phi, u = (v[du_cols] for v in a.jacobi)
+    moved = a.frame.invert(np.asarray(jacobi_to_cartesian(lam, phi, u + du, eps)))
+    g = np.zeros_like(x)
+    g[du_cols] = moved - x[du_cols]
+    return g, du

@@ -1,0 +1,68 @@
+"""Patch layout (Section IV.B): key-seeded candidate centres, radii and reference
+directions on the smoothed, normalized mesh.
+
+A candidate's centre is the first intersection of a key-seeded ray from the
+centre of mass (the origin of the normalized frame) with the smoothed mesh, as
+the paper suggests. The hit is kept as a point inside a face (face index and
+barycentric coordinates), not snapped to a vertex, so that small changes of
+the mesh move the centre continuously.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import numpy as np
+
+
+class Candidates(NamedTuple):
+    """Key-seeded candidate patches, in the order they are tried.
+
+    directions (N, 3) unit ray directions, radii (N,) L_M, references (N, 3)
+    unit vectors fixing each patch's zero angle.
+    """
+
+    directions: np.ndarray
+    radii: np.ndarray
+    references: np.ndarray
+
+
+def draw_candidates(streams, n: int, radius_min: float, radius_max: float) -> Candidates:
+    """Draw ``n`` candidates from the key's centre, radius and reference streams."""
+    d = np.array(jax.random.normal(streams.centres, (n, 3)))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    r = np.asarray(jax.random.uniform(streams.radii, (n,), minval=radius_min, maxval=radius_max))
+    ref = np.array(jax.random.normal(streams.reference, (n, 3)))
+    ref /= np.linalg.norm(ref, axis=1, keepdims=True)
+    return Candidates(directions=d, radii=r, references=ref)
+
+
+def first_hit(vertices: np.ndarray, faces: np.ndarray, direction: np.ndarray):
+    """First intersection of the ray origin + t * direction (t > 0) with the mesh.
+
+    Möller-Trumbore over all faces at once, with a scale-free tolerance.
+    Returns (face index, barycentric (3,), t), or None when the ray misses.
+    """
+    v0 = vertices[faces[:, 0]]
+    e1 = vertices[faces[:, 1]] - v0
+    e2 = vertices[faces[:, 2]] - v0
+    p = np.cross(direction, e2)
+    det = np.einsum("ij,ij->i", e1, p)
+    ok = np.abs(det) > 1e-300
+    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+    s = -v0
+    bu = np.einsum("ij,ij->i", s, p) * inv
+    q = np.cross(s, e1)
+    bv = (q @ direction) * inv
+    t = np.einsum("ij,ij->i", e2, q) * inv
+    tol = 1e-12
+    hit = ok & (bu >= -tol) & (bv >= -tol) & (bu + bv <= 1 + tol) & (t > 0)
+    if not np.any(hit):
+        return None
+    idx = np.flatnonzero(hit)
+    k = idx[np.argmin(t[idx])]
+    b = np.array([1.0 - bu[k] - bv[k], bu[k], bv[k]])
+    b = np.clip(b, 0.0, None)
+    b /= b.sum()
+    return int(k), b, float(t[k])

@@ -1,0 +1,107 @@
+"""The scheme's parameters as one frozen, hashable pytree-friendly dataclass.
+
+Defaults follow the paper where it gives a value (K = 7 patches, N_L = 5,
+N_H = 12, c_nm = 0.01) and our measurements where it leaves one open (see the
+reading guide in ``shared/paper``): the reference spheroid alpha = 1,
+eps = 0.2 after scaling the smoothed mesh to unit largest radius, the
+threshold t_min, the distribution of the patch radii L_M, the taper, the
+smoothing, and the closed-loop embedder's stopping rule.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+from jaxmark.mesh.smoothing import SmoothingParams
+
+
+@dataclass(frozen=True)
+class Params:
+    """Every constant of the scheme.
+
+    Attributes:
+        n_patches: K, patches per mark.
+        n_low: N_L, the highest degree of the low set L_L (eq. 40).
+        n_high: N_H, the highest analysed degree (eq. 41).
+        strength: c_nm for every coefficient of the low set (eq. 42).
+        strength_high: c_nm for the high set (None: same as ``strength``).
+        t_min: embedding threshold (eq. 42), in units of the unit-radius mesh.
+        alpha, eps: the reference oblate spheroid's semi-major axis and
+            absolute eccentricity (eqs 1-4); b = sqrt(alpha^2 - eps^2).
+        radius_min, radius_max: L_M is drawn uniformly in this range (geodesic
+            length on the unit-radius smoothed mesh).
+        taper: width of the cos^2 taper at the patch border, as a fraction of L_M.
+        min_centre_separation: a candidate patch whose centre is closer to an
+            accepted one than this fraction of the sum of their radii is skipped
+            (heavily overlapping patches make the joint embedding ill-conditioned).
+        fold_ratio: a candidate patch is rejected when a face inside it has a
+            parameter-plane area below this fraction of its surface area (a
+            folded or crushed chart).
+        n_candidates: candidate patches drawn from the key.
+        smoothing: how the analysis copy is smoothed.
+        max_iterations: closed-loop embedding iterations at most.
+        target_ratio: the embedder stops once the blind re-analysis gives
+            D_L and D_H at least this.
+        anderson_memory: history of the Anderson-accelerated loop (0: plain).
+        pfa: the false-alarm rate at which ``detect`` decides (on D_L).
+    """
+
+    n_patches: int = 7
+    n_low: int = 5
+    n_high: int = 12
+    strength: float = 0.01
+    strength_high: float | None = None
+    t_min: float = 0.005
+    alpha: float = 1.0
+    eps: float = 0.2
+    radius_min: float = 0.3
+    radius_max: float = 0.45
+    taper: float = 0.1
+    min_centre_separation: float = 0.75
+    fold_ratio: float = 0.05
+    n_candidates: int = 64
+    smoothing: SmoothingParams = field(default_factory=SmoothingParams)
+    max_iterations: int = 12
+    target_ratio: float = 0.9995
+    anderson_memory: int = 4
+    pfa: float = 1e-9
+
+    def __post_init__(self):
+        def bad(name, why):
+            raise ValueError(f"parameter {name}={getattr(self, name)!r}: {why}")
+
+        if not (isinstance(self.n_patches, int) and self.n_patches >= 1):
+            bad("n_patches", "must be a positive integer")
+        if not (isinstance(self.n_low, int) and 1 <= self.n_low):
+            bad("n_low", "must be an integer >= 1")
+        if not (isinstance(self.n_high, int) and self.n_high >= self.n_low):
+            bad("n_high", "must be an integer >= n_low")
+        if not 0.0 < self.strength < 1.0:
+            bad("strength", "must lie in (0, 1)")
+        if self.strength_high is not None and not 0.0 < self.strength_high < 1.0:
+            bad("strength_high", "must lie in (0, 1)")
+        if not self.t_min > 0:
+            bad("t_min", "must be > 0")
+        if not (self.alpha > 0 and 0 < self.eps < self.alpha):
+            bad("eps", "need 0 < eps < alpha")
+        if not 0 < self.radius_min <= self.radius_max:
+            bad("radius_min", "need 0 < radius_min <= radius_max")
+        if not 0 < self.taper < 1:
+            bad("taper", "must lie in (0, 1)")
+        if not 0 < self.pfa < 1:
+            bad("pfa", "must lie in (0, 1)")
+        if self.n_candidates < self.n_patches:
+            bad("n_candidates", "must be >= n_patches")
+
+    @property
+    def b(self) -> float:
+        """Semi-minor axis of the reference spheroid."""
+        return math.sqrt(self.alpha**2 - self.eps**2)
+
+    @property
+    def c_high(self) -> float:
+        return self.strength if self.strength_high is None else self.strength_high
+
+    def replace(self, **changes) -> Params:
+        return replace(self, **changes)

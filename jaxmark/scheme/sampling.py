@@ -1,0 +1,144 @@
+"""Sampling a patch by quadrature over the mesh's own faces (Sections IV.B-C).
+
+The paper samples u on a regular (l, xi) grid located by barycentric
+coordinates (eqs 28-31). A prototype found that grid sampling makes the
+analysis jump under tiny changes of the mesh (a grid point falls in one face or
+the next; points no face contains), so that embedding and blind detection
+could not agree. Here the analysis integrates over the faces instead:
+
+* u (the spheroidal height of the ORIGINAL normalized mesh, eq. 28) is taken
+  as linear inside each face, in the patch's parameter plane
+  (X, Y) = l (cos xi, sin xi) built on the smoothed mesh;
+* the map to the reference spheroid, phi = pi/2 (1 - l/L_M), lambda = xi
+  (eqs 32-34), turns the measure dOmega = cos(phi) dphi dlambda into
+  J(l) dX dY with J(l) = (pi / 2 L_M) sin(pi l / 2 L_M) / l, smooth at the
+  centre (J -> pi^2 / 4 L_M^2);
+* each face is integrated with a fixed 7-point degree-5 rule (Radon);
+* the function analysed is tau(l) (u - u_bar), with tau a cos^2 taper over the
+  last ``taper`` fraction of L_M (so that a face crossing the border enters
+  the integral smoothly) and u_bar the tau-weighted mean of u over the patch
+  (so that the taper does not turn the large mean height into spurious
+  zonal coefficients); the mirrored function (eq. 38) is continuous.
+
+With the chart fixed, the coefficients are then EXACTLY linear in the
+vertices' u: ``coeffs = B @ u`` with B a small dense matrix over the patch's
+vertices, which the embedder inverts exactly. The DC coefficient of
+tau (u - u_bar) is zero by construction and is not a row of B.
+"""
+
+from __future__ import annotations
+
+from functools import partial
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import scipy.sparse as sp
+
+from jaxmark.spheroidal.legendre import degrees_orders, real_harmonics
+
+# Radon's 7-point degree-5 rule on the triangle: barycentric points and weights
+# (weights sum to 1; multiply by the triangle's area).
+_A = (6.0 - np.sqrt(15.0)) / 21.0
+_B = (6.0 + np.sqrt(15.0)) / 21.0
+_WA = (155.0 - np.sqrt(15.0)) / 1200.0
+_WB = (155.0 + np.sqrt(15.0)) / 1200.0
+RULE_POINTS = np.array(
+    [
+        [1 / 3, 1 / 3, 1 / 3],
+        [1 - 2 * _A, _A, _A],
+        [_A, 1 - 2 * _A, _A],
+        [_A, _A, 1 - 2 * _A],
+        [1 - 2 * _B, _B, _B],
+        [_B, 1 - 2 * _B, _B],
+        [_B, _B, 1 - 2 * _B],
+    ]
+)
+RULE_WEIGHTS = np.array([9 / 40, _WA, _WA, _WA, _WB, _WB, _WB])
+
+
+def analysed_indices(n_max: int) -> np.ndarray:
+    """Flat indices (n*n + n + m) of the coefficients a patch carries: n >= 1, n + m even."""
+    n, m = degrees_orders(n_max)
+    return np.flatnonzero((n >= 1) & ((n + m) % 2 == 0))
+
+
+def taper(l: np.ndarray, radius: float, width: float) -> np.ndarray:
+    """cos^2 taper: 1 up to (1 - width) L_M, 0 from L_M on."""
+    s = np.clip((l / radius - (1.0 - width)) / width, 0.0, 1.0)
+    return np.cos(0.5 * np.pi * s) ** 2
+
+
+def jacobian(l: np.ndarray, radius: float) -> np.ndarray:
+    """J(l) = (pi / 2 L) sin(pi l / 2 L) / l, the density of dOmega in the (X, Y) plane."""
+    x = 0.5 * np.pi * l / radius
+    sinc = np.where(x > 1e-8, np.sin(x) / np.where(x > 1e-8, x, 1.0), 1.0 - x * x / 6.0)
+    return (0.5 * np.pi / radius) ** 2 * sinc
+
+
+@partial(jax.jit, static_argnums=(2,))
+def _basis(lam, phi, n_max):
+    return real_harmonics(lam, phi, n_max)
+
+
+def basis_at(lam: np.ndarray, phi: np.ndarray, n_max: int, rows: np.ndarray) -> np.ndarray:
+    """e_nm at the points (p, len(rows)); padded to a bucketed length so jit compiles
+    once per bucket, not once per patch."""
+    p = len(lam)
+    bucket = max(4096, 1 << int(np.ceil(np.log2(max(p, 1)))))
+    lp = np.zeros(bucket)
+    fp = np.zeros(bucket)
+    lp[:p], fp[:p] = lam, phi
+    e = np.asarray(_basis(jnp.asarray(lp), jnp.asarray(fp), n_max))
+    return e[:p][:, rows]
+
+
+class PatchMap(NamedTuple):
+    """The linear analysis of one patch: coeffs[rows] = matrix @ u[columns].
+
+    columns: (c,) vertex indices (of the analysed real vertices);
+    matrix: (r, c) dense, r = len(analysed_indices(n_max)).
+    """
+
+    columns: np.ndarray
+    matrix: np.ndarray
+
+
+def patch_map(chart, faces: np.ndarray, lift: sp.csr_matrix, n_max: int, width: float) -> PatchMap:
+    """Assemble the patch's B (see module docstring).
+
+    ``faces`` index the filled analysis mesh; ``lift`` (n_filled, n_real) maps the
+    real vertices' values to the filled mesh (fan centres are loop means), and
+    B is returned over the real vertices.
+    """
+    f = faces[chart.faces]
+    p = chart.xy[f]  # (F, 3, 2)
+    a_xy = 0.5 * (
+        (p[:, 1, 0] - p[:, 0, 0]) * (p[:, 2, 1] - p[:, 0, 1])
+        - (p[:, 2, 0] - p[:, 0, 0]) * (p[:, 1, 1] - p[:, 0, 1])
+    )
+    q = np.einsum("kj,fjd->fkd", RULE_POINTS, p)  # (F, 7, 2)
+    lq = np.hypot(q[..., 0], q[..., 1])
+    xi = np.mod(np.arctan2(q[..., 1], q[..., 0]), 2 * np.pi)
+    radius = chart.radius
+    w = a_xy[:, None] * RULE_WEIGHTS[None, :] * jacobian(lq, radius) * taper(lq, radius, width)
+    w = np.where(lq < radius, w, 0.0).ravel()
+    keep = w != 0.0
+    rows = analysed_indices(n_max)
+    phi = 0.5 * np.pi * (1.0 - lq.ravel()[keep] / radius)
+    e = basis_at(xi.ravel()[keep], phi, n_max, rows) * w[keep, None]  # (P, r)
+    # Interpolation of vertex values at the kept points: (P, n_filled), 3 per row.
+    n_pts = f.shape[0] * 7
+    pt_rows = np.repeat(np.arange(n_pts), 3)
+    pt_cols = np.repeat(f, 7, axis=0).ravel()
+    pt_vals = np.tile(RULE_POINTS, (f.shape[0], 1)).ravel()
+    interp = sp.csr_matrix((pt_vals, (pt_rows, pt_cols)), shape=(n_pts, lift.shape[0]))[keep]
+    interp = (interp @ lift).tocsc()  # (P, n_real)
+    columns = np.flatnonzero(interp.getnnz(axis=0))
+    interp = interp[:, columns]
+    wk = w[keep]
+    b = np.asarray((interp.T @ e).T) / (2 * np.pi)  # (r, c)
+    mean_row = np.asarray(interp.T @ wk).ravel() / wk.sum()  # u_bar = mean_row @ u
+    b0 = e.sum(axis=0) / (2 * np.pi)  # coefficients of the constant 1
+    return PatchMap(columns=columns, matrix=b - np.outer(b0, mean_row))
