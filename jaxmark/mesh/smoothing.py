@@ -49,7 +49,9 @@ class SmoothingParams:
 
     def __post_init__(self):
         if self.method not in ("implicit", "taubin"):
-            raise ValueError(f"smoothing method must be 'implicit' or 'taubin', not {self.method!r}")
+            raise ValueError(
+                f"smoothing method must be 'implicit' or 'taubin', not {self.method!r}"
+            )
         if not self.strength > 0 or self.iterations < 0:
             raise ValueError("smoothing strength must be > 0 and iterations >= 0")
 

@@ -94,8 +94,13 @@ class Analyzer:
         self.smoother = Smoother(self.fill.n_vertices, self.fill.faces, params.smoothing)
         self.rows = analysed_indices(params.n_high)
 
-    def analyze(self, x: np.ndarray, streams) -> Analysis:
-        """Analyse positions x (len(self.vertices), 3) with the key's streams."""
+    def analyze(self, x: np.ndarray, streams, require_all: bool = True) -> Analysis:
+        """Analyse positions x (len(self.vertices), 3) with the key's streams.
+
+        With ``require_all`` (embedding) fewer than K placeable patches is an
+        error; without it (detection of a possibly attacked mesh) the patches
+        that could be placed are used, each keeping its own watermark row.
+        """
         p = self.params
         filled = self.fill.lift @ x
         smooth = self.smoother(filled)
@@ -104,6 +109,8 @@ class Analyzer:
         normals, areas = face_normals_areas(y, self.fill.faces)
         geo = HeatGeodesics(y, self.fill.faces)
         cand = draw_candidates(streams, p.n_candidates, p.radius_min, p.radius_max)
+        # L_M in units of the radius of K equal discs covering the smoothed surface.
+        unit = np.sqrt(areas.sum() / (np.pi * p.n_patches))
         ids, charts = [], []
         for j in range(p.n_candidates):
             hit = first_hit(y, self.fill.faces, cand.directions[j])
@@ -111,7 +118,7 @@ class Analyzer:
                 continue
             face, bary, _ = hit
             centre = bary @ y[self.fill.faces[face]]
-            r = cand.radii[j]
+            r = cand.radii[j] * unit
             if any(
                 np.linalg.norm(centre - c.centre) < p.min_centre_separation * (r + c.radius)
                 for c in charts
@@ -127,14 +134,14 @@ class Analyzer:
             charts.append(chart)
             if len(charts) == p.n_patches:
                 break
-        if len(charts) < p.n_patches:
+        if len(charts) < (p.n_patches if require_all else 1):
             raise PatchError(
                 f"only {len(charts)} of {p.n_patches} patches could be placed on this mesh"
             )
         xn = frame.apply(x)
         lam, phi, u = (np.asarray(a) for a in cartesian_to_jacobi(xn, p.eps))
         maps: list[PatchMap] = []
-        coeffs = np.zeros((p.n_patches, n_coefs(p.n_high)))
+        coeffs = np.zeros((len(charts), n_coefs(p.n_high)))
         for k, chart in enumerate(charts):
             pm = patch_map(chart, self.fill.faces, self.fill.lift, p.n_high, p.taper)
             maps.append(pm)

@@ -61,9 +61,7 @@ def watermarks(streams, params) -> np.ndarray:
 
 def ratios(coeffs, w, params):
     """The detector's statistics for coefficients (K, n_coef) and watermarks (K, n_coef)."""
-    return detection_ratio(
-        coeffs, w, strengths(params), params.t_min, params.n_low, params.n_high
-    )
+    return detection_ratio(coeffs, w, strengths(params), params.t_min, params.n_low, params.n_high)
 
 
 def closed_loop(analyzer: Analyzer, x0: np.ndarray, streams, verbose=None):
@@ -102,7 +100,10 @@ def closed_loop(analyzer: Analyzer, x0: np.ndarray, streams, verbose=None):
         trace.d_high.append(float(stats.d_high))
         trace.max_rel_residual.append(rel)
         if verbose:
-            verbose(f"iter {it}: D_L={stats.d_low:.5f} D_H={stats.d_high:.5f} max rel {rel:.2e} ids {a.patch_ids}")
+            verbose(
+                f"iter {it}: D_L={stats.d_low:.5f} D_H={stats.d_high:.5f} "
+                f"max rel residual {rel:.2e}"
+            )
         if score > best[0]:
             best = (score, x.copy())
         if score >= p.target_ratio or it == p.max_iterations:

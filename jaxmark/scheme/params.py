@@ -29,8 +29,10 @@ class Params:
         t_min: embedding threshold (eq. 42), in units of the unit-radius mesh.
         alpha, eps: the reference oblate spheroid's semi-major axis and
             absolute eccentricity (eqs 1-4); b = sqrt(alpha^2 - eps^2).
-        radius_min, radius_max: L_M is drawn uniformly in this range (geodesic
-            length on the unit-radius smoothed mesh).
+        radius_min, radius_max: L_M is drawn uniformly in this range, in units of
+            sqrt(A / (pi K)), A the area of the smoothed normalized mesh (the radius
+            of K equal discs that would cover it), so that K patches fit on thin
+            shapes (horse) and fat ones (igea) alike.
         taper: width of the cos^2 taper at the patch border, as a fraction of L_M.
         min_centre_separation: a candidate patch whose centre is closer to an
             accepted one than this fraction of the sum of their radii is skipped
@@ -52,15 +54,15 @@ class Params:
     n_high: int = 12
     strength: float = 0.01
     strength_high: float | None = None
-    t_min: float = 0.005
+    t_min: float = 0.001
     alpha: float = 1.0
     eps: float = 0.2
-    radius_min: float = 0.3
-    radius_max: float = 0.45
+    radius_min: float = 0.6
+    radius_max: float = 0.9
     taper: float = 0.1
     min_centre_separation: float = 0.75
     fold_ratio: float = 0.05
-    n_candidates: int = 64
+    n_candidates: int = 128
     smoothing: SmoothingParams = field(default_factory=SmoothingParams)
     max_iterations: int = 12
     target_ratio: float = 0.9995

@@ -1,0 +1,240 @@
+"""The ``jaxmark`` command line.
+
+    jaxmark embed IN OUT --key KEY [--strength C] [--patches K] [--n-low NL] [--n-high NH]
+    jaxmark detect IN --key KEY [--json]
+    jaxmark attack IN OUT NAME [--param name=value ...] --seed S
+    jaxmark demo
+
+The key may also come from ``--key-file PATH`` or the ``JAXMARK_KEY``
+environment variable, so that it need not show in a process list. Errors are
+one line on stderr and exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+
+class CLIError(Exception):
+    """A user-facing error: printed as one line, exit status 2."""
+
+
+def _key(args) -> str:
+    given = [k for k in ("key", "key_file") if getattr(args, k, None)]
+    if len(given) > 1:
+        raise CLIError("give the key once: --key or --key-file, not both")
+    if args.key:
+        return args.key
+    if args.key_file:
+        path = Path(args.key_file)
+        try:
+            data = path.read_text(encoding="utf-8").strip()
+        except OSError as exc:
+            raise CLIError(f"cannot read key file {path}: {exc.strerror or exc}") from exc
+        if not data:
+            raise CLIError(f"key file {path} is empty")
+        return data
+    env = os.environ.get("JAXMARK_KEY")
+    if env:
+        return env
+    raise CLIError("no key: give --key, --key-file or set JAXMARK_KEY")
+
+
+def _params(args):
+    from jaxmark.scheme.params import Params
+
+    changes = {}
+    for name, attr in (("strength", "strength"), ("patches", "n_patches"),
+                       ("n_low", "n_low"), ("n_high", "n_high")):  # fmt: skip
+        value = getattr(args, name, None)
+        if value is not None:
+            changes[attr] = value
+    return Params(**changes)
+
+
+def _cmd_embed(args):
+    from jaxmark import embed, load_mesh, save_mesh
+
+    out = Path(args.output)
+    if out.exists() and not args.overwrite:
+        raise CLIError(f"{out} exists; pass --overwrite to replace it")
+    if Path(args.input).resolve() == out.resolve() and not args.overwrite:
+        raise CLIError("output would overwrite the input; pass --overwrite to allow it")
+    params = _params(args)
+    key = _key(args)
+    mesh = load_mesh(args.input)
+    t0 = time.perf_counter()
+    say = (lambda s: print(s, file=sys.stderr)) if args.verbose else None
+    marked, trace = embed(mesh, key, params, callback=say, return_trace=True)
+    dt = time.perf_counter() - t0
+    save_mesh(marked, out, overwrite=args.overwrite)
+    print(
+        f"embedded into {out}: D_L={trace.d_low[-1]:.5f} D_H={trace.d_high[-1]:.5f} "
+        f"after {len(trace.d_low) - 1} iterations, {dt:.1f} s"
+    )
+
+
+def _cmd_detect(args):
+    from jaxmark import detect, load_mesh
+
+    params = _params(args)
+    key = _key(args)
+    det = detect(load_mesh(args.input), key, params)
+    if args.json:
+        print(json.dumps(det.as_dict()))
+    else:
+        verdict = "WATERMARKED" if det.watermarked else "not watermarked"
+        print(
+            f"{verdict}: D_L={det.d_low:.5f} (Pfa 10^{det.log10_pfa_low:.1f}, threshold "
+            f"{det.threshold_low:.4f} for Pfa {params.pfa:g}), D_H={det.d_high:.5f} "
+            f"(Pfa 10^{det.log10_pfa_high:.1f}); {det.n_low}+{det.n_high} coefficients, "
+            f"{det.n_patches} patches"
+        )
+
+
+def _parse_value(text: str):
+    for conv in (int, float):
+        try:
+            return conv(text)
+        except ValueError:
+            pass
+    if text.lower() in ("true", "false"):
+        return text.lower() == "true"
+    return text
+
+
+def _cmd_attack(args):
+    from jaxmark import load_mesh, save_mesh
+    from jaxmark.attacks import ATTACKS, LIRIS_ATTACKS, PAPER_ATTACKS
+
+    presets = {**PAPER_ATTACKS, **LIRIS_ATTACKS}
+    if args.name in presets:
+        fn, params = presets[args.name]
+        params = dict(params)
+    elif args.name in ATTACKS:
+        fn, params = ATTACKS[args.name], {}
+    else:
+        names = ", ".join(sorted(ATTACKS) + sorted(presets))
+        raise CLIError(f"unknown attack {args.name!r}; choose one of: {names}")
+    for item in args.param or []:
+        if "=" not in item:
+            raise CLIError(f"--param takes name=value, got {item!r}")
+        k, v = item.split("=", 1)
+        params[k] = _parse_value(v)
+    out = Path(args.output)
+    if out.exists() and not args.overwrite:
+        raise CLIError(f"{out} exists; pass --overwrite to replace it")
+    mesh = load_mesh(args.input)
+    from jaxmark.mesh.io import Mesh
+
+    try:
+        v, f = fn(mesh.vertices, mesh.faces, **params, seed=args.seed)
+    except TypeError as exc:
+        raise CLIError(f"attack {args.name}: {exc}") from exc
+    same = len(v) == mesh.n_vertices and f.shape == mesh.faces.shape and (f == mesh.faces).all()
+    result = mesh.with_vertices(v) if same else Mesh(vertices=v, faces=f)
+    save_mesh(result, out, overwrite=args.overwrite)
+    print(f"{args.name} -> {out}: {len(v)} vertices, {len(f)} faces")
+
+
+def _cmd_demo(args):
+    import numpy as np
+
+    from jaxmark import Mesh, Params, bumpy_blob, detect, embed
+    from jaxmark.attacks import random_similarity, uniform_noise
+
+    print("jaxmark demo: a procedural bumpy blob (10,242 vertices), key 'demo-key'")
+    v, f = bumpy_blob(subdivisions=5)
+    mesh = Mesh(vertices=v, faces=f)
+    params = Params()
+    t0 = time.perf_counter()
+    marked, trace = embed(mesh, "demo-key", params, return_trace=True)
+    print(
+        f"embed: {len(trace.d_low) - 1} closed-loop iterations, {time.perf_counter() - t0:.1f} s; "
+        f"vertex RMS change {np.sqrt(((marked.vertices - v) ** 2).sum(1).mean()):.2e} "
+        f"(bounding-box diagonal {np.linalg.norm(v.max(0) - v.min(0)):.2f})"
+    )
+    va, fa = uniform_noise(
+        np.asarray(marked.vertices), np.asarray(marked.faces), percent=0.1, seed=1
+    )
+    va, fa = random_similarity(va, fa, seed=2)
+    attacked = Mesh(vertices=va, faces=fa)
+    rows = [
+        ("marked, right key", marked, "demo-key"),
+        ("marked + 0.1% noise + similarity, right key", attacked, "demo-key"),
+        ("marked + 0.1% noise + similarity, wrong key", attacked, "not-the-key"),
+        ("original, right key", mesh, "demo-key"),
+    ]
+    for label, m, k in rows:
+        d = detect(m, k, params)
+        print(
+            f"  {label:46s} D_L={d.d_low:.4f} Pfa=10^{d.log10_pfa_low:7.1f} "
+            f"-> {'WATERMARKED' if d.watermarked else 'not watermarked'}"
+        )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="jaxmark", description=__doc__.split("\n\n")[0])
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    def key_args(p):
+        p.add_argument("--key", help="the private key (prefer --key-file or JAXMARK_KEY)")
+        p.add_argument("--key-file", help="read the key from this file")
+
+    def scheme_args(p):
+        p.add_argument("--strength", type=float, help="embedding strength c (default 0.01)")
+        p.add_argument("--patches", type=int, help="number of patches K (default 7)")
+        p.add_argument("--n-low", type=int, help="N_L (default 5)")
+        p.add_argument("--n-high", type=int, help="N_H (default 12)")
+
+    p = sub.add_parser("embed", help="watermark a mesh")
+    p.add_argument("input")
+    p.add_argument("output")
+    key_args(p)
+    scheme_args(p)
+    p.add_argument("--overwrite", action="store_true", help="allow replacing OUT")
+    p.add_argument("-v", "--verbose", action="store_true", help="print each iteration")
+    p.set_defaults(func=_cmd_embed)
+
+    p = sub.add_parser("detect", help="test a mesh for a key's watermark")
+    p.add_argument("input")
+    key_args(p)
+    scheme_args(p)
+    p.add_argument("--json", action="store_true", help="print the Detection as JSON")
+    p.set_defaults(func=_cmd_detect)
+
+    p = sub.add_parser("attack", help="apply a named attack")
+    p.add_argument("input")
+    p.add_argument("output")
+    p.add_argument("name")
+    p.add_argument("--param", action="append", help="name=value, repeatable")
+    p.add_argument("--seed", type=int, required=True)
+    p.add_argument("--overwrite", action="store_true")
+    p.set_defaults(func=_cmd_attack)
+
+    p = sub.add_parser("demo", help="embed, attack and detect on a procedural mesh")
+    p.set_defaults(func=_cmd_demo)
+    return ap
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        args.func(args)
+    except CLIError as exc:
+        print(f"jaxmark: {exc}", file=sys.stderr)
+        return 2
+    except (ValueError, TypeError, OSError, FileExistsError) as exc:
+        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        print(f"jaxmark: {msg}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,131 @@
+"""The public embed / detect API (Sections IV.D-E) on :class:`~jaxmark.mesh.io.Mesh`.
+
+>>> import jaxmark
+>>> v, f = jaxmark.bumpy_blob(subdivisions=4)
+>>> mesh = jaxmark.Mesh(vertices=v, faces=f)
+>>> params = jaxmark.Params(n_patches=3, n_high=8)
+>>> marked = jaxmark.embed(mesh, "my secret", params)
+>>> det = jaxmark.detect(marked, "my secret", params)
+>>> bool(det.watermarked), det.d_low > 0.99
+(True, True)
+>>> bool(jaxmark.detect(marked, "another key", params).watermarked)
+False
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from jaxmark.mesh.io import Mesh
+from jaxmark.scheme.analysis import Analyzer
+from jaxmark.scheme.embedder import EmbedTrace, closed_loop, ratios, watermarks
+from jaxmark.scheme.keys import KeyStreams, key_streams
+from jaxmark.scheme.params import Params
+from jaxmark.scheme.statistics import threshold_for_pfa
+
+
+@dataclass(frozen=True)
+class Detection:
+    """The detector's verdict on one mesh for one key.
+
+    Attributes:
+        d_low, d_high: the detection ratios D_L (degrees 1..N_L) and D_H
+            (N_L+1..N_H), eq. 59; NaN where no coefficient passed t_min.
+        pfa_low, pfa_high: the analytic false-alarm probabilities P(D >= d | H0)
+            (Gaussian approximation of Appendix C).
+        log10_pfa_low, log10_pfa_high: the same in log10, exact far into the tail.
+        threshold_low: the threshold on D_L for ``params.pfa``.
+        watermarked: d_low >= threshold_low.
+        n_low, n_high: coefficients in S_L and S_H (eq. 62).
+        n_patches: patches placed on the mesh.
+    """
+
+    d_low: float
+    d_high: float
+    pfa_low: float
+    pfa_high: float
+    log10_pfa_low: float
+    log10_pfa_high: float
+    threshold_low: float
+    watermarked: bool
+    n_low: int
+    n_high: int
+    n_patches: int
+
+    def as_dict(self) -> dict:
+        return {k: getattr(self, k) for k in self.__dataclass_fields__}
+
+
+def _streams(key) -> KeyStreams:
+    return key if isinstance(key, KeyStreams) else key_streams(key)
+
+
+def _check_mesh(mesh) -> Mesh:
+    if not isinstance(mesh, Mesh):
+        raise TypeError(f"expected a jaxmark.Mesh, got {type(mesh).__name__}")
+    return mesh
+
+
+def embed(
+    mesh: Mesh,
+    key,
+    params: Params | None = None,
+    *,
+    callback: Callable[[str], None] | None = None,
+    return_trace: bool = False,
+):
+    """Watermark ``mesh`` with ``key`` (a secret str/bytes/int or KeyStreams).
+
+    Returns a Mesh with the same faces, vertex order and attributes; only the
+    vertices of the largest connected component move (unreferenced vertices
+    and other components are left as they are). With ``return_trace`` also the
+    closed loop's :class:`EmbedTrace`.
+    """
+    mesh = _check_mesh(mesh)
+    params = Params() if params is None else params
+    streams = _streams(key)
+    analyzer = Analyzer(mesh.n_vertices, np.asarray(mesh.faces), params)
+    x0 = np.array(mesh.vertices[analyzer.vertices])
+    x, trace = closed_loop(analyzer, x0, streams, verbose=callback)
+    out = np.array(mesh.vertices)
+    out[analyzer.vertices] = x
+    marked = mesh.with_vertices(out)
+    return (marked, trace) if return_trace else marked
+
+
+def detection_from_coeffs(coeffs, patch_ids, streams, params: Params) -> Detection:
+    """The verdict from analysed coefficients (K, n_coef) and the patches' candidate ids."""
+    w = watermarks(streams, params)[np.asarray(patch_ids)]
+    s = ratios(coeffs, w, params)
+    thr = float(threshold_for_pfa(params.pfa, float(s.sigma_low)))
+    d_low = float(s.d_low)
+    return Detection(
+        d_low=d_low,
+        d_high=float(s.d_high),
+        pfa_low=float(s.pfa_low),
+        pfa_high=float(s.pfa_high),
+        log10_pfa_low=float(s.log10_pfa_low),
+        log10_pfa_high=float(s.log10_pfa_high),
+        threshold_low=thr,
+        watermarked=bool(not math.isnan(d_low) and d_low >= thr),
+        n_low=int(s.n_low_used),
+        n_high=int(s.n_high_used),
+        n_patches=len(patch_ids),
+    )
+
+
+def detect(mesh: Mesh, key, params: Params | None = None) -> Detection:
+    """Blind detection: analyse ``mesh`` with ``key`` and test for the mark."""
+    mesh = _check_mesh(mesh)
+    params = Params() if params is None else params
+    streams = _streams(key)
+    analyzer = Analyzer(mesh.n_vertices, np.asarray(mesh.faces), params)
+    a = analyzer.analyze(np.array(mesh.vertices[analyzer.vertices]), streams, require_all=False)
+    return detection_from_coeffs(a.coeffs, a.patch_ids, streams, params)
+
+
+__all__ = ["Detection", "EmbedTrace", "detect", "detection_from_coeffs", "embed"]

@@ -1,0 +1,97 @@
+"""Face-quadrature sampling against a direct quadrature of the same function."""
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+from scipy.spatial import Delaunay
+
+from jaxmark.scheme.charts import Chart
+from jaxmark.scheme.sampling import (
+    RULE_POINTS,
+    RULE_WEIGHTS,
+    analysed_indices,
+    jacobian,
+    patch_map,
+    taper,
+)
+from jaxmark.spheroidal.legendre import real_harmonics
+
+L = 1.0
+N_MAX = 6
+
+
+def _disc(h=0.02, radius=1.08, seed=0):
+    rng = np.random.default_rng(seed)
+    g = np.arange(-radius, radius + h, h)
+    x, y = np.meshgrid(g, g)
+    p = np.stack([x.ravel(), y.ravel()], 1) + rng.uniform(-0.2, 0.2, (x.size, 2)) * h
+    p = p[np.hypot(p[:, 0], p[:, 1]) < radius]
+    tri = Delaunay(p)
+    return p, tri.simplices.astype(np.int64)
+
+
+def _chart(p, f):
+    l = np.hypot(p[:, 0], p[:, 1])
+    faces = np.flatnonzero(l[f].min(axis=1) < L)
+    return Chart(centre=np.zeros(3), radius=L, faces=faces, xy=p, l=l)
+
+
+def _u(x, y):
+    return 0.4 + 0.1 * x - 0.07 * y + 0.05 * x * y + 0.03 * x**2 - 0.02 * np.cos(3 * y)
+
+
+def _direct(width):
+    """(1/2pi) * integral over the hemisphere of tau (u - u_bar) e_nm, fine GL grid."""
+    t, wt = np.polynomial.legendre.leggauss(400)
+    phi = 0.25 * np.pi * (t + 1)  # (0, pi/2)
+    wphi = 0.25 * np.pi * wt * np.cos(phi)
+    lam = np.linspace(0, 2 * np.pi, 512, endpoint=False)
+    P, LAM = np.meshgrid(phi, lam, indexing="ij")
+    w = wphi[:, None] * (2 * np.pi / 512) * np.ones_like(LAM)
+    l = L * (1 - 2 * P / np.pi)
+    tau = taper(l, L, width)
+    u = _u(l * np.cos(LAM), l * np.sin(LAM))
+    ubar = (w * tau * u).sum() / (w * tau).sum()
+    e = np.asarray(real_harmonics(LAM.ravel(), P.ravel(), N_MAX))
+    g = (w * tau * (u - ubar)).ravel()
+    return (g @ e) / (2 * np.pi)
+
+
+def test_face_quadrature_matches_direct_integral():
+    p, f = _disc()
+    chart = _chart(p, f)
+    pm = patch_map(chart, f, sp.identity(len(p), format="csr"), N_MAX, 0.2)
+    coeffs = pm.matrix @ _u(p[pm.columns, 0], p[pm.columns, 1])
+    ref = _direct(0.2)[analysed_indices(N_MAX)]
+    # Piecewise-linear interpolation on h = 0.02 faces: error O(h^2) of the function's scale.
+    assert np.max(np.abs(coeffs - ref)) < 2e-4 * np.max(np.abs(ref))
+    assert np.max(np.abs(ref)) > 1e-2
+
+
+def test_constant_function_has_no_coefficients():
+    p, f = _disc(h=0.05)
+    pm = patch_map(_chart(p, f), f, sp.identity(len(p), format="csr"), N_MAX, 0.1)
+    np.testing.assert_allclose(pm.matrix @ np.full(len(pm.columns), 0.7), 0, atol=1e-14)
+    assert pm.matrix.shape == (len(analysed_indices(N_MAX)), len(pm.columns))
+
+
+def test_rule_is_degree_five():
+    # Integrate monomials x^a y^b, a + b <= 5, over the unit right triangle exactly.
+    from math import factorial
+
+    x, y = RULE_POINTS[:, 1], RULE_POINTS[:, 2]
+    for a in range(6):
+        for b in range(6 - a):
+            exact = factorial(a) * factorial(b) / factorial(a + b + 2)
+            assert 0.5 * RULE_WEIGHTS @ (x**a * y**b) == pytest.approx(exact, rel=1e-13)
+
+
+def test_jacobian_and_taper():
+    l = np.array([0.0, 1e-12, 0.3, 0.95, 1.0, 1.2])
+    j = jacobian(l, 1.0)
+    assert j[0] == pytest.approx(np.pi**2 / 4)
+    assert j[2] == pytest.approx(0.5 * np.pi * np.sin(0.15 * np.pi) / 0.3)
+    t = taper(l, 1.0, 0.1)
+    np.testing.assert_allclose(t[[0, 2]], 1.0)
+    assert t[3] == pytest.approx(0.5)
+    np.testing.assert_allclose(t[[4, 5]], 0.0, atol=1e-30)

@@ -1,0 +1,95 @@
+"""End to end on a procedural mesh: embed, blind detection, invariances, reproducibility."""
+
+import numpy as np
+import pytest
+
+import jaxmark
+from jaxmark import Mesh, Params, detect, embed, load_mesh, save_mesh
+from jaxmark.mesh.procedural import bumpy_blob
+
+PARAMS = Params(n_patches=3, n_high=8)
+KEY = "test key"
+
+
+def _rotation(seed):
+    q, r = np.linalg.qr(np.random.default_rng(seed).normal(size=(3, 3)))
+    q = q * np.sign(np.diag(r))
+    if np.linalg.det(q) < 0:
+        q[:, 0] = -q[:, 0]
+    return q
+
+
+@pytest.fixture(scope="module")
+def original():
+    v, f = bumpy_blob(4)
+    # One unreferenced vertex: kept and left untouched.
+    v = np.vstack([v, [[5.0, 5.0, 5.0]]])
+    return Mesh(vertices=v, faces=f)
+
+
+@pytest.fixture(scope="module")
+def marked(original):
+    return embed(original, KEY, PARAMS, return_trace=True)
+
+
+def test_right_key_detects_after_embedding(marked):
+    mesh, trace = marked
+    det = detect(mesh, KEY, PARAMS)
+    assert det.watermarked
+    assert det.d_low >= 0.99 and det.d_high >= 0.99
+    assert det.log10_pfa_low < -5
+    assert det.n_patches == 3 and det.n_low > 10
+    # The embedder's last figure is the detector's figure on the returned mesh.
+    assert det.d_low == pytest.approx(max(trace.d_low), abs=1e-12)
+
+
+def test_unmarked_and_wrong_key_are_not_detected(original, marked):
+    assert not detect(original, KEY, PARAMS).watermarked
+    wrong = [detect(marked[0], f"wrong {i}", PARAMS) for i in range(3)]
+    assert not any(d.watermarked for d in wrong)
+    assert all(0.2 < d.d_low < 0.8 for d in wrong)
+
+
+def test_embedding_keeps_faces_order_and_unreferenced_vertices(original, marked):
+    mesh = marked[0]
+    np.testing.assert_array_equal(mesh.faces, original.faces)
+    assert mesh.n_vertices == original.n_vertices
+    np.testing.assert_array_equal(mesh.vertices[-1], original.vertices[-1])
+    moved = np.linalg.norm(mesh.vertices - original.vertices, axis=1)
+    diag = np.linalg.norm(original.vertices[:-1].max(0) - original.vertices[:-1].min(0))
+    assert 0 < np.sqrt(np.mean(moved**2)) < 1e-3 * diag
+
+
+def test_detection_is_invariant_to_similarity(marked):
+    mesh = marked[0]
+    d0 = detect(mesh, KEY, PARAMS).d_low
+    r = _rotation(7)
+    v = 3.7 * mesh.vertices @ r.T + np.array([10.0, -4.0, 2.0])
+    d1 = detect(Mesh(vertices=v, faces=mesh.faces), KEY, PARAMS).d_low
+    assert abs(d1 - d0) < 0.005
+
+
+def test_embedding_is_bit_reproducible(original, marked):
+    again = embed(original, KEY, PARAMS)
+    np.testing.assert_array_equal(again.vertices, marked[0].vertices)
+
+
+def test_detection_survives_a_file_round_trip(tmp_path, marked):
+    path = tmp_path / "marked.ply"
+    save_mesh(marked[0], path)
+    a = detect(marked[0], KEY, PARAMS)
+    b = detect(load_mesh(path), KEY, PARAMS)
+    assert b.d_low == a.d_low  # float64 PLY: bit-exact
+
+
+def test_bad_inputs_have_one_line_errors():
+    v, f = bumpy_blob(1)
+    with pytest.raises(ValueError, match="needs at least 200") as e:
+        embed(Mesh(vertices=v, faces=f), KEY, PARAMS)
+    assert "\n" not in str(e.value)
+    with pytest.raises(ValueError, match="strength"):
+        Params(strength=1.5)
+    with pytest.raises(TypeError):
+        detect("not a mesh", KEY, PARAMS)
+    with pytest.raises(ValueError, match="empty"):
+        jaxmark.derive_key("")

@@ -1,0 +1,73 @@
+"""The command line: embed, detect, attack, errors."""
+
+import json
+
+import pytest
+
+from jaxmark import Mesh, save_mesh
+from jaxmark.cli import main
+from jaxmark.mesh.procedural import bumpy_blob
+
+SMALL = ["--patches", "3", "--n-high", "8"]
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    d = tmp_path_factory.mktemp("cli")
+    v, f = bumpy_blob(4)
+    src = d / "in.obj"
+    save_mesh(Mesh(vertices=v, faces=f), src)
+    keyfile = d / "key.txt"
+    keyfile.write_text("cli secret\n")
+    out = d / "out.ply"
+    assert main(["embed", str(src), str(out), "--key-file", str(keyfile), *SMALL]) == 0
+    return d, src, out, keyfile
+
+
+def test_embed_then_detect_json(files, capsys, monkeypatch):
+    d, src, out, keyfile = files
+    capsys.readouterr()
+    monkeypatch.setenv("JAXMARK_KEY", "cli secret")
+    assert main(["detect", str(out), "--json", *SMALL]) == 0
+    det = json.loads(capsys.readouterr().out)
+    assert det["watermarked"] is True and det["d_low"] > 0.99
+    assert set(det) >= {"d_low", "d_high", "pfa_low", "pfa_high", "watermarked"}
+    assert main(["detect", str(src), "--key", "cli secret", "--json", *SMALL]) == 0
+    assert json.loads(capsys.readouterr().out)["watermarked"] is False
+
+
+def test_key_never_printed(files, capsys):
+    d, src, out, keyfile = files
+    main(["detect", str(out), "--key-file", str(keyfile), *SMALL])
+    captured = capsys.readouterr()
+    assert "cli secret" not in captured.out + captured.err
+
+
+def test_attack_command(files, capsys):
+    d, src, out, keyfile = files
+    dst = d / "noisy.ply"
+    assert main(["attack", str(out), str(dst), "uniform_noise", "--param", "percent=0.1",
+                 "--seed", "3"]) == 0  # fmt: skip
+    assert dst.exists()
+
+
+@pytest.mark.parametrize(
+    "argv, needle",
+    [
+        (["detect", "missing.obj", "--key", "k"], "missing.obj"),
+        (["embed", "IN", "OUT"], "no key"),
+    ],
+)
+def test_errors_are_one_line_exit_2(argv, needle, capsys, monkeypatch):
+    monkeypatch.delenv("JAXMARK_KEY", raising=False)
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert needle in err and "\n" not in err
+
+
+def test_embed_refuses_to_overwrite(files, capsys):
+    d, src, out, keyfile = files
+    before = out.read_bytes()
+    assert main(["embed", str(src), str(out), "--key", "x", *SMALL]) == 2
+    assert "exists" in capsys.readouterr().err
+    assert out.read_bytes() == before
