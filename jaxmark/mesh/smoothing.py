@@ -17,6 +17,12 @@ Two filters are offered:
 ``"taubin"``
     ``iterations`` passes of Taubin's lambda|mu filter (lambda = 0.6,
     pass band k_PB = 0.1), which keeps the low frequencies and the volume.
+``"cotan"``
+    One backward-Euler step of the cotangent (Laplace-Beltrami) flow,
+    ``(M - t L) Y = M X`` with t = strength * total area, rebuilt from the
+    geometry at every call. Measured worse: on the fandisk (K = 7, c = 0.01,
+    strength 0.005) D_L after 0.3% noise was 0.59 against 0.76 with the default,
+    after 2 Taubin iterations 0.55 against 0.85.
 """
 
 from __future__ import annotations
@@ -48,9 +54,9 @@ class SmoothingParams:
     k_pb: float = 0.1
 
     def __post_init__(self):
-        if self.method not in ("implicit", "taubin"):
+        if self.method not in ("implicit", "taubin", "cotan"):
             raise ValueError(
-                f"smoothing method must be 'implicit' or 'taubin', not {self.method!r}"
+                f"smoothing method must be 'implicit', 'taubin' or 'cotan', not {self.method!r}"
             )
         if not self.strength > 0 or self.iterations < 0:
             raise ValueError("smoothing strength must be > 0 and iterations >= 0")
@@ -69,7 +75,10 @@ class Smoother:
         if np.any(deg == 0):
             raise ValueError("mesh has isolated vertices; remove unreferenced vertices first")
         self._deg = deg
-        if params.method == "implicit":
+        self._faces = np.asarray(faces, dtype=np.int64)
+        if params.method == "cotan":
+            pass
+        elif params.method == "implicit":
             d = sp.diags(deg)
             system = (d + params.strength * (d - a)).tocsc()
             self._lu = spla.splu(system)
@@ -78,6 +87,14 @@ class Smoother:
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         p = self.params
+        if p.method == "cotan":
+            import igl
+
+            v = np.ascontiguousarray(x, dtype=np.float64)
+            lap = igl.cotmatrix(v, self._faces)
+            mass = igl.massmatrix(v, self._faces, igl.MASSMATRIX_TYPE_VORONOI)
+            t = p.strength * mass.diagonal().sum()
+            return spla.splu((mass - t * lap).tocsc()).solve(mass @ v)
         if p.method == "implicit":
             return self._lu.solve(self._deg[:, None] * x)
         mu = 1.0 / (p.k_pb - 1.0 / p.lam)

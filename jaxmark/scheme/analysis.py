@@ -27,7 +27,7 @@ from jaxmark.mesh.geometry import connected_components, face_normals_areas
 from jaxmark.mesh.holes import fill_holes
 from jaxmark.mesh.smoothing import Smoother
 from jaxmark.scheme.charts import build_chart
-from jaxmark.scheme.layout import draw_candidates, first_hit
+from jaxmark.scheme.layout import RayCaster, draw_candidates
 from jaxmark.scheme.params import Params
 from jaxmark.scheme.sampling import PatchMap, analysed_indices, patch_map
 from jaxmark.spheroidal.coordinates import cartesian_to_jacobi
@@ -57,6 +57,18 @@ class Analysis(NamedTuple):
     maps: list
     jacobi: tuple
     smoothed: np.ndarray
+
+
+class Prepared(NamedTuple):
+    """The key-independent part of an analysis (see :meth:`Analyzer.prepare`)."""
+
+    frame: Frame
+    smoothed: np.ndarray
+    normals: np.ndarray
+    areas: np.ndarray
+    geodesics: HeatGeodesics
+    rays: object
+    jacobi: tuple
 
 
 class PatchError(ValueError):
@@ -94,26 +106,43 @@ class Analyzer:
         self.smoother = Smoother(self.fill.n_vertices, self.fill.faces, params.smoothing)
         self.rows = analysed_indices(params.n_high)
 
-    def analyze(self, x: np.ndarray, streams, require_all: bool = True) -> Analysis:
+    def prepare(self, x: np.ndarray) -> Prepared:
+        """The key-independent part of the analysis of positions x (n, 3): smoothing,
+        frame, heat-geodesic factorization, ray caster, spheroidal coordinates."""
+        p = self.params
+        smooth = self.smoother(self.fill.lift @ x)
+        frame = normalization_frame(smooth, self.fill.faces)
+        y = frame.apply(smooth)
+        normals, areas = face_normals_areas(y, self.fill.faces)
+        lam, phi, u = (np.asarray(a) for a in cartesian_to_jacobi(frame.apply(x), p.eps))
+        return Prepared(
+            frame=frame,
+            smoothed=y,
+            normals=normals,
+            areas=areas,
+            geodesics=HeatGeodesics(y, self.fill.faces),
+            rays=RayCaster(y, self.fill.faces),
+            jacobi=(lam, phi, u),
+        )
+
+    def analyze(self, x, streams, require_all: bool = True, prepared=None) -> Analysis:
         """Analyse positions x (len(self.vertices), 3) with the key's streams.
 
         With ``require_all`` (embedding) fewer than K placeable patches is an
         error; without it (detection of a possibly attacked mesh) the patches
         that could be placed are used, each keeping its own watermark row.
+        ``prepared`` (from :meth:`prepare` on the same x) lets many keys share
+        the key-independent work.
         """
         p = self.params
-        filled = self.fill.lift @ x
-        smooth = self.smoother(filled)
-        frame = normalization_frame(smooth, self.fill.faces)
-        y = frame.apply(smooth)
-        normals, areas = face_normals_areas(y, self.fill.faces)
-        geo = HeatGeodesics(y, self.fill.faces)
+        pr = self.prepare(x) if prepared is None else prepared
+        y = pr.smoothed
         cand = draw_candidates(streams, p.n_candidates, p.radius_min, p.radius_max)
         # L_M in units of the radius of K equal discs covering the smoothed surface.
-        unit = np.sqrt(areas.sum() / (np.pi * p.n_patches))
+        unit = np.sqrt(pr.areas.sum() / (np.pi * p.n_patches))
         ids, charts = [], []
         for j in range(p.n_candidates):
-            hit = first_hit(y, self.fill.faces, cand.directions[j])
+            hit = pr.rays.first_hit(cand.directions[j])
             if hit is None:
                 continue
             face, bary, _ = hit
@@ -125,7 +154,7 @@ class Analyzer:
             ):
                 continue
             chart = build_chart(
-                y, self.fill.faces, normals, areas, geo, face, bary, r,
+                y, self.fill.faces, pr.normals, pr.areas, pr.geodesics, face, bary, r,
                 cand.references[j], p.fold_ratio,
             )  # fmt: skip
             if chart is None:
@@ -138,8 +167,7 @@ class Analyzer:
             raise PatchError(
                 f"only {len(charts)} of {p.n_patches} patches could be placed on this mesh"
             )
-        xn = frame.apply(x)
-        lam, phi, u = (np.asarray(a) for a in cartesian_to_jacobi(xn, p.eps))
+        u = pr.jacobi[2]
         maps: list[PatchMap] = []
         coeffs = np.zeros((len(charts), n_coefs(p.n_high)))
         for k, chart in enumerate(charts):
@@ -147,12 +175,12 @@ class Analyzer:
             maps.append(pm)
             coeffs[k, self.rows] = pm.matrix @ u[pm.columns]
         return Analysis(
-            frame=frame,
+            frame=pr.frame,
             patch_ids=np.array(ids),
             radii=np.array([c.radius for c in charts]),
             centres=np.array([c.centre for c in charts]),
             coeffs=coeffs,
             maps=maps,
-            jacobi=(lam, phi, u),
+            jacobi=pr.jacobi,
             smoothed=y,
         )

@@ -38,31 +38,49 @@ def draw_candidates(streams, n: int, radius_min: float, radius_max: float) -> Ca
     return Candidates(directions=d, radii=r, references=ref)
 
 
-def first_hit(vertices: np.ndarray, faces: np.ndarray, direction: np.ndarray):
-    """First intersection of the ray origin + t * direction (t > 0) with the mesh.
+class RayCaster:
+    """First intersections of rays from the origin with one mesh (V (n, 3), F (m, 3)).
 
-    Möller-Trumbore over all faces at once, with a scale-free tolerance.
-    Returns (face index, barycentric (3,), t), or None when the ray misses.
+    Faces are prefiltered by their bounding spheres (centroid, radius), then
+    tested exactly by Möller-Trumbore with a scale-free tolerance.
     """
-    v0 = vertices[faces[:, 0]]
-    e1 = vertices[faces[:, 1]] - v0
-    e2 = vertices[faces[:, 2]] - v0
-    p = np.cross(direction, e2)
-    det = np.einsum("ij,ij->i", e1, p)
-    ok = np.abs(det) > 1e-300
-    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
-    s = -v0
-    bu = np.einsum("ij,ij->i", s, p) * inv
-    q = np.cross(s, e1)
-    bv = (q @ direction) * inv
-    t = np.einsum("ij,ij->i", e2, q) * inv
-    tol = 1e-12
-    hit = ok & (bu >= -tol) & (bv >= -tol) & (bu + bv <= 1 + tol) & (t > 0)
-    if not np.any(hit):
-        return None
-    idx = np.flatnonzero(hit)
-    k = idx[np.argmin(t[idx])]
-    b = np.array([1.0 - bu[k] - bv[k], bu[k], bv[k]])
-    b = np.clip(b, 0.0, None)
-    b /= b.sum()
-    return int(k), b, float(t[k])
+
+    def __init__(self, vertices: np.ndarray, faces: np.ndarray):
+        tri = vertices[faces]
+        self._v0 = tri[:, 0]
+        self._e1 = tri[:, 1] - tri[:, 0]
+        self._e2 = tri[:, 2] - tri[:, 0]
+        self._c = tri.mean(axis=1)
+        self._c2 = np.einsum("ij,ij->i", self._c, self._c)
+        self._r = np.sqrt(((tri - self._c[:, None]) ** 2).sum(-1).max(axis=1)) * (1 + 1e-9)
+
+    def first_hit(self, direction: np.ndarray):
+        """(face index, barycentric (3,), t) of the nearest hit at t > 0, or None."""
+        proj = self._c @ direction
+        near = (self._c2 - proj**2 <= self._r**2) & (proj > -self._r)
+        idx = np.flatnonzero(near)
+        if len(idx) == 0:
+            return None
+        v0, e1, e2 = self._v0[idx], self._e1[idx], self._e2[idx]
+        p = np.cross(direction, e2)
+        det = np.einsum("ij,ij->i", e1, p)
+        ok = np.abs(det) > 1e-300
+        inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+        s = -v0
+        bu = np.einsum("ij,ij->i", s, p) * inv
+        q = np.cross(s, e1)
+        bv = (q @ direction) * inv
+        t = np.einsum("ij,ij->i", e2, q) * inv
+        tol = 1e-12
+        hit = ok & (bu >= -tol) & (bv >= -tol) & (bu + bv <= 1 + tol) & (t > 0)
+        if not np.any(hit):
+            return None
+        h = np.flatnonzero(hit)
+        k = h[np.argmin(t[h])]
+        b = np.clip(np.array([1.0 - bu[k] - bv[k], bu[k], bv[k]]), 0.0, None)
+        return int(idx[k]), b / b.sum(), float(t[k])
+
+
+def first_hit(vertices: np.ndarray, faces: np.ndarray, direction: np.ndarray):
+    """First intersection of the ray t * direction (t > 0) with the mesh; see RayCaster."""
+    return RayCaster(vertices, faces).first_hit(direction)

@@ -36,7 +36,7 @@ import jax.numpy as jnp
 import numpy as np
 import scipy.sparse as sp
 
-from jaxmark.spheroidal.legendre import degrees_orders, real_harmonics
+from jaxmark.spheroidal.legendre import degrees_orders
 
 # Radon's 7-point degree-5 rule on the triangle: barycentric points and weights
 # (weights sum to 1; multiply by the triangle's area).
@@ -78,20 +78,49 @@ def jacobian(l: np.ndarray, radius: float) -> np.ndarray:
 
 
 @partial(jax.jit, static_argnums=(2,))
-def _basis(lam, phi, n_max):
-    return real_harmonics(lam, phi, n_max)
+def analysed_basis(lam, phi, n_max):
+    """e_nm(lam, phi) (p, r) for the analysed coefficients only (n >= 1, n + m even),
+    in the order of :func:`analysed_indices`.
+
+    The same 4pi-normalized functions as :func:`jaxmark.spheroidal.legendre.real_harmonics`
+    (a test holds them together), by the standard fully-normalized recursion
+    unrolled over (n, m), so that XLA fuses it into one pass over the points and
+    computes no column it does not return.
+    """
+    t = jnp.sin(phi)
+    s = jnp.cos(phi)
+    cos_m = [jnp.ones_like(lam)] + [jnp.cos(m * lam) for m in range(1, n_max + 1)]
+    sin_m = [jnp.zeros_like(lam)] + [jnp.sin(m * lam) for m in range(1, n_max + 1)]
+    p = {(0, 0): jnp.ones_like(t)}
+    for m in range(1, n_max + 1):
+        f = np.sqrt(3.0) if m == 1 else np.sqrt((2 * m + 1) / (2 * m))
+        p[(m, m)] = f * s * p[(m - 1, m - 1)]
+    for m in range(n_max + 1):
+        if m + 1 <= n_max:
+            p[(m + 1, m)] = np.sqrt(2 * m + 3) * t * p[(m, m)]
+        for n in range(m + 2, n_max + 1):
+            a = np.sqrt((4 * n * n - 1) / (n * n - m * m))
+            b = np.sqrt(((n - 1) ** 2 - m * m) * (2 * n + 1) / ((n * n - m * m) * (2 * n - 3)))
+            p[(n, m)] = a * t * p[(n - 1, m)] - b * p[(n - 2, m)]
+    cols = []
+    for n in range(1, n_max + 1):
+        for m in range(-n, n + 1):
+            if (n + m) % 2:
+                continue
+            k = abs(m)  # the sectoral seeds already carry the sqrt(2) of m > 0
+            cols.append(p[(n, k)] * (cos_m[k] if m >= 0 else sin_m[k]))
+    return jnp.stack(cols, axis=-1)
 
 
-def basis_at(lam: np.ndarray, phi: np.ndarray, n_max: int, rows: np.ndarray) -> np.ndarray:
-    """e_nm at the points (p, len(rows)); padded to a bucketed length so jit compiles
-    once per bucket, not once per patch."""
+def basis_at(lam: np.ndarray, phi: np.ndarray, n_max: int) -> np.ndarray:
+    """:func:`analysed_basis` at the points (p, r), padded to a bucketed length so
+    that jit compiles once per bucket, not once per patch."""
     p = len(lam)
-    bucket = max(4096, 1 << int(np.ceil(np.log2(max(p, 1)))))
+    bucket = 8192 * max(1, -(-p // 8192))
     lp = np.zeros(bucket)
     fp = np.zeros(bucket)
     lp[:p], fp[:p] = lam, phi
-    e = np.asarray(_basis(jnp.asarray(lp), jnp.asarray(fp), n_max))
-    return e[:p][:, rows]
+    return np.asarray(analysed_basis(jnp.asarray(lp), jnp.asarray(fp), n_max))[:p]
 
 
 class PatchMap(NamedTuple):
@@ -125,9 +154,8 @@ def patch_map(chart, faces: np.ndarray, lift: sp.csr_matrix, n_max: int, width: 
     w = a_xy[:, None] * RULE_WEIGHTS[None, :] * jacobian(lq, radius) * taper(lq, radius, width)
     w = np.where(lq < radius, w, 0.0).ravel()
     keep = w != 0.0
-    rows = analysed_indices(n_max)
     phi = 0.5 * np.pi * (1.0 - lq.ravel()[keep] / radius)
-    e = basis_at(xi.ravel()[keep], phi, n_max, rows) * w[keep, None]  # (P, r)
+    e = basis_at(xi.ravel()[keep], phi, n_max) * w[keep, None]  # (P, r)
     # Interpolation of vertex values at the kept points: (P, n_filled), 3 per row.
     n_pts = f.shape[0] * 7
     pt_rows = np.repeat(np.arange(n_pts), 3)

@@ -95,3 +95,15 @@ def test_jacobian_and_taper():
     np.testing.assert_allclose(t[[0, 2]], 1.0)
     assert t[3] == pytest.approx(0.5)
     np.testing.assert_allclose(t[[4, 5]], 0.0, atol=1e-30)
+
+
+@pytest.mark.parametrize("n_max", [1, 5, 12, 20])
+def test_analysed_basis_matches_real_harmonics(n_max):
+    from jaxmark.scheme.sampling import analysed_basis
+
+    rng = np.random.default_rng(n_max)
+    lam = rng.uniform(0, 2 * np.pi, 500)
+    phi = rng.uniform(0, 0.5 * np.pi, 500)
+    phi[:3] = [0.0, 0.5 * np.pi, 0.5 * np.pi - 1e-9]
+    full = np.asarray(real_harmonics(lam, phi, n_max))[:, analysed_indices(n_max)]
+    np.testing.assert_allclose(np.asarray(analysed_basis(lam, phi, n_max)), full, atol=1e-12)
