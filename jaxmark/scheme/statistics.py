@@ -1,0 +1,695 @@
+"""Blind detection statistics (paper eqs 54-71, Appendices A and C).
+
+Konstantinides et al., IEEE TMM 2009, Section IV.E. For suspect coefficients
+u' (K patches), the watermark w of the key under test and the strengths c:
+
+* eq. 55   qu = Q[u' (1 - c w)] / (1 - c w)     (Q of eq. 46, :mod:`.lattice`)
+* eq. 58   z  = u' - qu                          (quantisation residual)
+* eq. 60   v  = 1 - |z (1 - c)| / |qu c|         (normalised residual, in (0, 1], eq. 75)
+* eq. 62   S_F = {(n, m, i): (n, m) in L_F, qu not in P^0}
+* eq. 59   D_F = sum_{S_F} |u'| v / sum_{S_F} |u'|          (eq. 61 is the denominator)
+
+with two degree bands F: L_L = {1 <= n <= n_low} (eq. 40) and L_H =
+{n_low < n <= n_high} (eq. 41), n + m even only (mirror symmetry), (0, 0) never.
+D_F is in (0, 1] (eq. 63) and equals 1 exactly on an unattacked watermarked
+object (eq. 70): it is computed as ``1 - sum |u'| (1 - v) / sum |u'|`` so that
+all-zero residuals give exactly 1.0 whatever the order of summation.
+
+"qu not in P^0" is read as "the lattice was applied", |u' (1 - c w)| >= t_min:
+for the other coefficients qu = u' and z = 0 identically, and counting them
+(those with |u'| >= t_min > |u' (1 - c w)|) would push D towards 1 with no
+watermark present.
+
+False-alarm probability (eq. 68) under H0: Appendix C takes the v as i.i.d.
+U(0, 1) (eq. 83), so, conditionally on the weights |u'|, D_F has mean 1/2
+(eq. 84) and variance sigma_F^2 = sum |u'|^2 / (12 (sum |u'|)^2); by the CLT
+(Fig. 8) Pfa(T) = P(D_F >= T | H0) = Phi(-(T - 1/2) / sigma_F). Everything is
+in log space (:func:`log_ndtr`, which is ``jax.scipy.special.log_ndtr`` with a
+longer tail series) and log10 Pfa is returned, so values far below 1e-308 stay
+exact (D = 1 with sigma = 0.025 gives Pfa = Phi(-20), about 3e-89; sigma = 0.01
+gives about 1e-545).
+
+Known limitation of the U(0, 1) model (measured, see :func:`h0_v_moments`):
+the cell [d^{j-1}, d^j) is NOT symmetric about q^j (the part below q^j is
+(1 - c)/(1 + c) times the part above), so under H0 E[v] = 1/2 + c/2 + O(c^2)
+and Var[v] = 1/12 - O(c): for c = 0.01 the H0 mean of D is about 0.505, not
+0.5. The functions follow the paper (mean 1/2, variance 1/12) by default;
+``mean`` arguments let callers use the corrected value.
+
+Empty S_F (no coefficient of the band reaches t_min): D = nan, sigma = nan,
+Pfa = 1 (log10 Pfa = 0) and the count is 0. There is nothing to test, so the
+detector must not claim a detection.
+
+Batch detection for the H0 protocol of Sec. V (1000 keys per patch group, and
+more): :func:`batch_detection_ratio` evaluates D_L and D_H for B watermark
+sequences in one jitted call, blocking over B with ``jax.lax.map``; with a
+:class:`RandomWatermarks` (from :func:`random_watermarks`) the sequences are
+generated inside the computation, block by block, so B x K x n_coef numbers
+never exist at once.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax.scipy.special import log_ndtr as _jax_log_ndtr
+from jax.scipy.special import ndtri
+
+from jaxmark.scheme import keys as _keys
+from jaxmark.scheme import lattice as _lattice
+
+__all__ = [
+    "DetectionStats",
+    "GaussianEER",
+    "ROC",
+    "RandomWatermarks",
+    "quantization_residuals",
+    "log_ndtr",
+    "band_masks",
+    "detection_ratio",
+    "detection_sigma",
+    "false_alarm_probability",
+    "log10_false_alarm_probability",
+    "threshold_for_pfa",
+    "threshold_for_log10_pfa",
+    "h0_v_moments",
+    "gaussian_eer",
+    "gaussian_eer_threshold",
+    "empirical_roc",
+    "empirical_eer",
+    "random_watermarks",
+    "batch_detection_ratio",
+]
+
+_LN10 = math.log(10.0)
+
+
+class DetectionStats(NamedTuple):
+    """Result of :func:`detection_ratio` (all float64 / int64 scalars, a pytree).
+
+    d_low, d_high: D_L, D_H (eq. 59), nan for an empty S_F.
+    pfa_low, pfa_high: P(D >= d | H0), Gaussian model (may underflow to 0).
+    log10_pfa_low, log10_pfa_high: log10 of the same, exact far in the tail.
+    n_low_used, n_high_used: |S_L|, |S_H| (eq. 62).
+    sigma_low, sigma_high: H0 standard deviation of D_F given the weights.
+    """
+
+    d_low: jax.Array
+    d_high: jax.Array
+    pfa_low: jax.Array
+    pfa_high: jax.Array
+    log10_pfa_low: jax.Array
+    log10_pfa_high: jax.Array
+    n_low_used: jax.Array
+    n_high_used: jax.Array
+    sigma_low: jax.Array
+    sigma_high: jax.Array
+
+
+class GaussianEER(NamedTuple):
+    """Equal error rate of two Gaussian fits: ``log10_eer`` and ``eer`` (float64)."""
+
+    log10_eer: jax.Array
+    eer: jax.Array
+
+
+class ROC(NamedTuple):
+    """Empirical ROC: ``thresholds`` (n0 + n1 + 2,), ``pfa`` = P(D0 >= T), ``pfr`` = P(D1 < T)."""
+
+    thresholds: jax.Array
+    pfa: jax.Array
+    pfr: jax.Array
+
+
+# ---------------------------------------------------------------------------
+# Layout
+# ---------------------------------------------------------------------------
+
+
+def _n_max_from(n_coef: int) -> int:
+    n_max = math.isqrt(int(n_coef)) - 1
+    if (n_max + 1) ** 2 != n_coef:
+        raise ValueError(f"last axis must have (n_max+1)^2 entries, got {n_coef}")
+    return n_max
+
+
+def _check_bands(n_low, n_high, n_max):
+    for name, val in (("n_low", n_low), ("n_high", n_high)):
+        if isinstance(val, bool) or not isinstance(val, (int, np.integer)):
+            raise TypeError(f"{name} must be an int")
+    if not 1 <= n_low <= n_high <= n_max:
+        raise ValueError(
+            f"need 1 <= n_low <= n_high <= n_max, got n_low={n_low}, n_high={n_high}, n_max={n_max}"
+        )
+
+
+def band_masks(n_max: int, n_low: int, n_high: int) -> tuple[np.ndarray, np.ndarray]:
+    """Boolean (n_coef,) masks of L_L and L_H (eqs 40-41) restricted to n + m even.
+
+    L_L: 1 <= n <= n_low; L_H: n_low < n <= n_high. (0, 0) is in neither.
+    """
+    _check_bands(n_low, n_high, n_max)
+    n, _ = _keys.degree_order(n_max)
+    used = _keys.watermark_mask(n_max)
+    return used & (n <= n_low), used & (n > n_low) & (n <= n_high)
+
+
+# ---------------------------------------------------------------------------
+# Residuals and the detection ratio
+# ---------------------------------------------------------------------------
+
+
+def _f64(x):
+    return jnp.asarray(x, dtype=jnp.float64)
+
+
+def _residual_ratio(coeffs, w, c, t_min):
+    """|z (1-c)| / |qu c| (= 1 - v), qu, z and the in-lattice mask, broadcast shapes."""
+    u = _f64(coeffs)
+    c = _f64(c)
+    t = _f64(t_min)
+    s = 1.0 - c * _f64(w)
+    x = u * s
+    in_lattice = (jnp.abs(x) >= t) & jnp.isfinite(x)
+    qu = _lattice.quantize(x, c, t) / s  # eq. 55
+    z = u - qu  # eq. 58
+    den = jnp.abs(qu * c)
+    ratio = jnp.abs(z * (1.0 - c)) / jnp.where(in_lattice, den, 1.0)
+    ratio = jnp.where(in_lattice, ratio, 0.0)
+    return ratio, qu, z, in_lattice
+
+
+@jax.jit
+def quantization_residuals(coeffs, w, c, t_min):
+    """qu (eq. 55), z (eq. 58), v (eq. 60) and the mask |u'(1 - c w)| >= t_min.
+
+    Shapes: ``coeffs`` e.g. (K, n_coef); ``w``, ``c``, ``t_min`` broadcastable to it.
+    Returns ``(qu, z, v, in_lattice)`` of the broadcast shape; ``v`` is nan where
+    ``in_lattice`` is False (there qu = u' and z = 0, and v is not defined).
+    """
+    ratio, qu, z, in_lattice = _residual_ratio(coeffs, w, c, t_min)
+    v = jnp.where(in_lattice, 1.0 - ratio, jnp.nan)
+    return qu, z, v, in_lattice
+
+
+def detection_sigma(weights, mask=None):
+    """H0 standard deviation of D_F: sqrt(sum w^2 / 12) / sum w over ``mask`` (App. C).
+
+    ``weights`` = |u'| of any shape, reduced over all axes; nan if the mask is empty.
+    """
+    a = jnp.abs(_f64(weights))
+    if mask is not None:
+        a = jnp.where(mask, a, 0.0)
+    s1 = jnp.sum(a)
+    s2 = jnp.sum(a * a)
+    return jnp.where(s1 > 0, jnp.sqrt(s2 / 12.0) / jnp.where(s1 > 0, s1, 1.0), jnp.nan)
+
+
+# (-1)^k (2k-1)!! for k = 0..12: the asymptotic series of the Mills ratio.
+_MILLS = [(-1.0) ** k * math.prod(range(1, 2 * k, 2)) for k in range(13)]
+
+
+def log_ndtr(x):
+    """ln Phi(x), float64, accurate to ~1e-15 relative for every x.
+
+    ``jax.scipy.special.log_ndtr`` (same semantics as ``scipy.special.log_ndtr``)
+    is used for x >= -19; below (its 3-term series for x <= -20 is off by up to
+    4e-9 absolute), ln Phi(x) = -x^2/2 - ln(-x) - ln(2 pi)/2 + ln R(x) with the
+    Mills-ratio series R = sum_k (-1)^k (2k-1)!! x^(-2k), 13 terms (remainder
+    below 1e-19 for x <= -19).
+    """
+    x = _f64(x)
+    t = jnp.maximum(-x, 19.0)
+    inv = 1.0 / (t * t)
+    r = jnp.zeros_like(t)
+    for coef in reversed(_MILLS):
+        r = r * inv + coef
+    tail = -0.5 * t * t - jnp.log(t) - 0.5 * math.log(2.0 * math.pi) + jnp.log(r)
+    return jnp.where(x < -19.0, tail, _jax_log_ndtr(jnp.maximum(x, -19.0)))
+
+
+def _log_pfa(d, sigma, mean):
+    """ln P(D >= d | H0) = log_ndtr(-(d - mean) / sigma)."""
+    return log_ndtr(-(_f64(d) - mean) / _f64(sigma))
+
+
+@jax.jit
+def false_alarm_probability(d, sigma, mean=0.5):
+    """Pfa = P(D >= d | H0) = Phi(-(d - mean) / sigma) (eq. 68, Gaussian H0). Broadcasts."""
+    return jnp.exp(_log_pfa(d, sigma, mean))
+
+
+@jax.jit
+def log10_false_alarm_probability(d, sigma, mean=0.5):
+    """log10 Pfa, via log_ndtr: exact (relative 1e-15) down to 1e-300 and far below."""
+    return _log_pfa(d, sigma, mean) / _LN10
+
+
+def _band_stats(a, ratio, sel, mean):
+    count = jnp.sum(sel).astype(jnp.int64)
+    s1 = jnp.sum(jnp.where(sel, a, 0.0))
+    s_num = jnp.sum(jnp.where(sel, a * ratio, 0.0))
+    s2 = jnp.sum(jnp.where(sel, a * a, 0.0))
+    ok = count > 0
+    safe = jnp.where(ok, s1, 1.0)
+    d = jnp.where(ok, 1.0 - s_num / safe, jnp.nan)
+    sigma = jnp.where(ok, jnp.sqrt(s2 / 12.0) / safe, jnp.nan)
+    log_pfa = jnp.where(ok, _log_pfa(jnp.where(ok, d, 1.0), jnp.where(ok, sigma, 1.0), mean), 0.0)
+    return d, jnp.exp(log_pfa), log_pfa / _LN10, count, sigma
+
+
+@functools.partial(jax.jit, static_argnames=("n_low", "n_high"))
+def _detection_ratio(coeffs, w, c, t_min, mean, *, n_low, n_high):
+    n_max = _n_max_from(coeffs.shape[-1])
+    low, high = band_masks(n_max, n_low, n_high)
+    ratio, _, _, in_lattice = _residual_ratio(coeffs, w, c, t_min)
+    a = jnp.abs(_f64(coeffs))
+    ratio = jnp.broadcast_to(ratio, a.shape)
+    in_lattice = jnp.broadcast_to(in_lattice, a.shape)
+    dl, pl, lpl, nl, sl = _band_stats(a, ratio, in_lattice & low, mean)
+    dh, ph, lph, nh, sh = _band_stats(a, ratio, in_lattice & high, mean)
+    return DetectionStats(dl, dh, pl, ph, lpl, lph, nl, nh, sl, sh)
+
+
+def detection_ratio(coeffs, w, c, t_min, n_low: int, n_high: int, *, mean=0.5) -> DetectionStats:
+    """D_L and D_H of eq. 59 with their H0 false-alarm probabilities.
+
+    Args:
+      coeffs: suspect coefficients u', shape (K, n_coef), n_coef = (n_max+1)^2.
+      w: watermark of the key under test, shape (K, n_coef) (its n+m odd and
+        (0, 0) entries are ignored).
+      c: strengths in (0, 1), scalar, (n_coef,) or (K, n_coef).
+      t_min: threshold > 0 (scalar or broadcastable).
+      n_low, n_high: band limits N_L, N_H (static ints, 1 <= N_L <= N_H <= n_max).
+      mean: H0 mean of D used for Pfa (1/2 in the paper, eq. 84).
+
+    Returns:
+      :class:`DetectionStats` of scalars. Empty band: d = nan, pfa = 1, count 0.
+    """
+    coeffs = _f64(coeffs)
+    if coeffs.ndim != 2:
+        raise ValueError(f"coeffs must be (K, n_coef), got shape {coeffs.shape}")
+    _check_bands(n_low, n_high, _n_max_from(coeffs.shape[-1]))
+    return _detection_ratio(coeffs, w, c, t_min, mean, n_low=int(n_low), n_high=int(n_high))
+
+
+# ---------------------------------------------------------------------------
+# Thresholds and H0 moments
+# ---------------------------------------------------------------------------
+
+
+@jax.jit
+def threshold_for_pfa(pfa, sigma, mean=0.5):
+    """T with P(D >= T | H0) = pfa under the Gaussian model: mean - sigma * ndtri(pfa).
+
+    ``pfa`` in (0, 1); broadcasts with ``sigma``. For pfa below ~1e-300 use
+    :func:`threshold_for_log10_pfa`.
+    """
+    return mean - _f64(sigma) * ndtri(_f64(pfa))
+
+
+def _inverse_log_ndtr(y):
+    """x with log_ndtr(x) = y (y <= 0), accurate for y down to -1e300."""
+    y = _f64(y)
+    direct = ndtri(jnp.exp(jnp.maximum(y, -700.0)))
+    # Deep tail: y ~ -x^2/2 - log(-x) - log(2 pi)/2, then Newton on log_ndtr.
+    yy = jnp.minimum(y, -1.0)
+    x = -jnp.sqrt(-2.0 * yy - jnp.log(-2.0 * yy) - math.log(2.0 * math.pi))
+    for _ in range(6):
+        lp = log_ndtr(x)
+        log_pdf = -0.5 * x * x - 0.5 * math.log(2.0 * math.pi)
+        x = x - (lp - yy) / jnp.exp(log_pdf - lp)
+    return jnp.where(y > -600.0, direct, x)
+
+
+@jax.jit
+def threshold_for_log10_pfa(log10_pfa, sigma, mean=0.5):
+    """T with log10 P(D >= T | H0) = log10_pfa (any value <= 0, e.g. -400)."""
+    x = _inverse_log_ndtr(_f64(log10_pfa) * _LN10)
+    return mean - _f64(sigma) * x
+
+
+@jax.jit
+def h0_v_moments(c):
+    """(mean, variance) of v under H0 when x = |u'(1-cw)| is uniform within its cell.
+
+    The paper's App. C model gives (1/2, 1/12). With x uniform on [d^{j-1}, d^j),
+    y = (x - q^j) / (c d^j) is uniform on [-a, 1) with a = (1 - c)/(1 + c), and
+    v = 1 - |y|: E|y| = (1 + a^2) / (2 (1 + a)), E y^2 = (1 + a^3) / (3 (1 + a)).
+    For c = 0.01: mean 0.50490, variance 0.08174 (measured with random u, w:
+    0.5050, 0.0817).
+    """
+    c = _f64(c)
+    a = (1.0 - c) / (1.0 + c)
+    m1 = (1.0 + a * a) / (2.0 * (1.0 + a))
+    m2 = (1.0 + a**3) / (3.0 * (1.0 + a))
+    return 1.0 - m1, m2 - m1 * m1
+
+
+# ---------------------------------------------------------------------------
+# Equal error rate and ROC
+# ---------------------------------------------------------------------------
+
+
+def _as_sample(x, name):
+    x = _f64(x).reshape(-1)
+    if x.shape[0] < 2:
+        raise ValueError(f"{name} needs at least 2 values, got {x.shape[0]}")
+    return x
+
+
+@jax.jit
+def _gaussian_fit(d0, d1):
+    m0, m1 = jnp.mean(d0), jnp.mean(d1)
+    s0, s1 = jnp.std(d0, ddof=1), jnp.std(d1, ddof=1)
+    return m0, s0, m1, s1
+
+
+@jax.jit
+def _gaussian_eer(d0, d1):
+    m0, s0, m1, s1 = _gaussian_fit(d0, d1)
+    delta = m1 - m0
+    spread = s0 + s1
+    # Pfa(T) = Phi(-(T - m0)/s0), Pfr(T) = Phi((T - m1)/s1); Phi is monotone, so they
+    # are equal iff -(T - m0)/s0 = (T - m1)/s1: T = (m0 s1 + m1 s0)/(s0 + s1) and
+    # EER = Phi(-(m1 - m0)/(s0 + s1)) -- exact, no root finding, log space.
+    zero = spread <= 0
+    arg = jnp.where(
+        zero,
+        jnp.where(delta > 0, -jnp.inf, jnp.where(delta < 0, jnp.inf, 0.0)),
+        -delta / jnp.where(zero, 1.0, spread),
+    )
+    log_eer = log_ndtr(arg)
+    return GaussianEER(log_eer / _LN10, jnp.exp(log_eer))
+
+
+def gaussian_eer(d_h0, d_h1) -> GaussianEER:
+    """Equal error rate of D under a Gaussian fit (mean, std with ddof=1) of each sample.
+
+    Sec. V: "for the estimation of extremely low EER values, a Gaussian
+    distribution is assumed both for Pfa and Pfr". With H0 ~ N(m0, s0^2) and
+    H1 ~ N(m1, s1^2) the crossing Pfa(T) = Pfr(T) is at
+    T = (m0 s1 + m1 s0) / (s0 + s1), where EER = Phi(-(m1 - m0) / (s0 + s1));
+    for s0 = s1 = s this is Phi(-(m1 - m0) / (2 s)). Computed with log_ndtr, so
+    EERs like 1e-35 or 1e-200 (and below 1e-308, in log10) come out exact.
+    Zero spread in both samples gives EER 0 (m1 > m0), 1/2 (equal) or 1.
+
+    Args: d_h0 (n0,), d_h1 (n1,), n0, n1 >= 2 (flattened). Returns :class:`GaussianEER`.
+    """
+    return _gaussian_eer(_as_sample(d_h0, "d_h0"), _as_sample(d_h1, "d_h1"))
+
+
+def gaussian_eer_threshold(d_h0, d_h1):
+    """The threshold T at which the two Gaussian fits give Pfa(T) = Pfr(T)."""
+    m0, s0, m1, s1 = _gaussian_fit(_as_sample(d_h0, "d_h0"), _as_sample(d_h1, "d_h1"))
+    spread = s0 + s1
+    return jnp.where(spread > 0, (m0 * s1 + m1 * s0) / jnp.where(spread > 0, spread, 1.0), m0)
+
+
+@jax.jit
+def _empirical_roc(d0, d1):
+    s0 = jnp.sort(d0)
+    s1 = jnp.sort(d1)
+    inf = jnp.array([jnp.inf])
+    thr = jnp.concatenate([-inf, jnp.sort(jnp.concatenate([d0, d1])), inf])
+    n0 = jnp.float64(d0.shape[0])
+    n1 = jnp.float64(d1.shape[0])
+    pfa = (n0 - jnp.searchsorted(s0, thr, side="left").astype(jnp.float64)) / n0
+    pfr = jnp.searchsorted(s1, thr, side="left").astype(jnp.float64) / n1
+    return ROC(thr, pfa, pfr)
+
+
+def empirical_roc(d_h0, d_h1) -> ROC:
+    """Empirical ROC (Sec. V): for every threshold T among -inf, the pooled sorted
+    values and +inf, pfa = fraction of d_h0 >= T (eq. 68), pfr = fraction of
+    d_h1 < T (eq. 69). Inputs (n0,), (n1,) must be finite (drop the nan of empty
+    bands first). Returns :class:`ROC` of arrays of shape (n0 + n1 + 2,)."""
+    d0 = _f64(d_h0).reshape(-1)
+    d1 = _f64(d_h1).reshape(-1)
+    if d0.shape[0] < 1 or d1.shape[0] < 1:
+        raise ValueError("empirical_roc needs non-empty samples")
+    return _empirical_roc(d0, d1)
+
+
+def empirical_eer(roc: ROC):
+    """min over T of max(pfa(T), pfr(T)): the empirical equal error rate of a ROC."""
+    return jnp.min(jnp.maximum(roc.pfa, roc.pfr))
+
+
+# ---------------------------------------------------------------------------
+# Random watermarks generated on the fly (H0 protocol)
+# ---------------------------------------------------------------------------
+
+_GAMMA = np.uint64(0x9E3779B97F4A7C15)  # SplitMix64 Weyl increment
+_MIX1 = np.uint64(0xBF58476D1CE4E5B9)
+_MIX2 = np.uint64(0x94D049BB133111EB)
+_B_STEP = np.uint64((int(_GAMMA) << 32) % (1 << 64))  # 2^32 * gamma mod 2^64
+
+
+def _mix64(z):
+    z = (z ^ (z >> np.uint64(30))) * _MIX1
+    z = (z ^ (z >> np.uint64(27))) * _MIX2
+    return z ^ (z >> np.uint64(31))
+
+
+def _bits_to_w(bits):
+    """Top 53 bits -> u in [0, 1) -> w = 2u - 1 in [-1, 1) (exact in float64)."""
+    u = (bits >> np.uint64(11)).astype(jnp.float64) * (2.0**-53)
+    return 2.0 * u - 1.0
+
+
+def _entry_offsets(seed, patch, flat):
+    """seed + (patch * 2^16 + flat + 1) * gamma (uint64, wraps): the per-entry part."""
+    k = (patch.astype(jnp.uint64) << np.uint64(16)) + flat.astype(jnp.uint64) + np.uint64(1)
+    return seed + k * _GAMMA
+
+
+def _sequence_w(seed, b, offsets):
+    """w[b, e] for sequence indices b (B,) and entry offsets (E,): shape (B, E)."""
+    state = b.astype(jnp.uint64)[:, None] * _B_STEP + offsets[None, :]
+    return _bits_to_w(_mix64(state))
+
+
+@functools.partial(
+    jax.tree_util.register_dataclass,
+    data_fields=["seed"],
+    meta_fields=["n_sequences", "n_patches", "n_max"],
+)
+@dataclasses.dataclass(frozen=True)
+class RandomWatermarks:
+    """B watermark sequences of shape (K, (n_max+1)^2), defined lazily by a seed.
+
+    Sequence b, patch i, flat index p = n*n + n + m holds w = 2u - 1, u the top
+    53 bits of SplitMix64's output mix(seed + (b 2^32 + i 2^16 + p + 1) gamma)
+    times 2^-53 (Steele, Lea, Flood, OOPSLA 2014; the counter-based form of
+    SplitMix64), and 0 where n + m is odd or (n, m) = (0, 0). Every entry is a
+    function of (seed, b, i, p) alone, so it does not depend on B, K, n_max or
+    on how a computation is blocked, and a kernel can generate just the entries
+    it needs. This is a statistical generator for H0 simulation (Sec. V: many
+    keys per patch group), not a keyed cipher: embedding uses
+    :func:`jaxmark.scheme.keys.watermark_sequence`. Limits: B <= 2^32, K <= 2^16,
+    n_max <= 254. The repr hides the seed.
+    """
+
+    seed: jax.Array  # uint64, shape ()
+    n_sequences: int
+    n_patches: int
+    n_max: int
+
+    def __repr__(self) -> str:
+        return (
+            f"RandomWatermarks(n_sequences={self.n_sequences}, n_patches={self.n_patches}, "
+            f"n_max={self.n_max}, seed=<hidden>)"
+        )
+
+    __str__ = __repr__
+
+    def __len__(self) -> int:
+        return self.n_sequences
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        """(B, K, n_coef) of the batch this stands for."""
+        return (self.n_sequences, self.n_patches, (self.n_max + 1) ** 2)
+
+    def materialize(self, start: int = 0, stop: int | None = None) -> jax.Array:
+        """Sequences ``start:stop`` as a float64 array (stop - start, K, n_coef)."""
+        stop = self.n_sequences if stop is None else stop
+        if not 0 <= start <= stop <= self.n_sequences:
+            raise ValueError(f"bad range {start}:{stop} for {self.n_sequences} sequences")
+        return _materialize(self.seed, start, stop - start, self.n_patches, self.n_max)
+
+
+@functools.partial(jax.jit, static_argnums=(2, 3, 4))
+def _materialize(seed, start, count, n_patches, n_max):
+    n_coef = (n_max + 1) ** 2
+    patch = jnp.repeat(jnp.arange(n_patches), n_coef)
+    flat = jnp.tile(jnp.arange(n_coef), n_patches)
+    offsets = _entry_offsets(seed, patch, flat)
+    b = jnp.asarray(start, jnp.uint64) + jnp.arange(count, dtype=jnp.uint64)
+    w = _sequence_w(seed, b, offsets).reshape(count, n_patches, n_coef)
+    return jnp.where(jnp.asarray(_keys.watermark_mask(n_max)), w, 0.0)
+
+
+def random_watermarks(key, B: int, K: int, n_max: int) -> RandomWatermarks:
+    """B random watermark sequences (K, (n_max+1)^2) for H0 simulation, generated lazily.
+
+    ``key``: a JAX PRNG key (or anything :func:`jaxmark.scheme.keys.key_streams`
+    accepts); the 64-bit seed is ``jax.random.bits(key, (2,), uint32)`` joined
+    big-endian. Pass the result to :func:`batch_detection_ratio` in place of a
+    (B, K, n_coef) array, or call ``.materialize()`` for (part of) the array.
+    """
+    for name, val, hi in (("B", B, 1 << 32), ("K", K, 1 << 16), ("n_max", n_max, 255)):
+        if isinstance(val, bool) or not isinstance(val, (int, np.integer)):
+            raise TypeError(f"{name} must be an int")
+        lo = 0 if name == "n_max" else 1
+        if not lo <= val < hi:
+            raise ValueError(f"{name} must be in [{lo}, {hi}), got {val}")
+    key = _keys._as_key(key)
+    words = jax.random.bits(key, (2,), dtype=jnp.uint32).astype(jnp.uint64)
+    seed = (words[0] << np.uint64(32)) | words[1]
+    return RandomWatermarks(seed, int(B), int(K), int(n_max))
+
+
+# ---------------------------------------------------------------------------
+# Batch detection
+# ---------------------------------------------------------------------------
+
+
+def _entry_constants(coeffs, c, t_min, low, high):
+    """Per used entry e (low band first, then high): the constants of the batch kernel.
+
+    With a = |u'_e| and s = 1 - c w, x = a s runs over [a(1-c), a(1+c)] = one
+    cell's width in log scale (L = log((1+c)/(1-c))), so x lies in cell j0 =
+    lattice_index(a(1-c)) or j0 + 1 and only the two edges D0 = d^{j0},
+    D1 = d^{j0+1} are needed: in cell with upper edge D, q = (1 - c) D and
+    a (1 - v) = a |x - q| / (c D) = |x P - Qc| with P = a / (c D), Qc = a (1-c)/c
+    (eq. 60 rewritten with z s = x - q, qu c = c q / s). When j0 = 0, D0 = t_min
+    and x < D0 is exactly the case x < t_min that the mask m = (x >= t_min)
+    removes from S_F (eq. 62).
+    """
+    k, n_coef = coeffs.shape
+    idx = np.concatenate([np.nonzero(low)[0], np.nonzero(high)[0]])
+    patch = np.repeat(np.arange(k), idx.size)
+    flat = np.tile(idx, k)
+    # entries: for every patch the low indices then the high; reorder so that all
+    # low entries (all patches) come first.
+    in_low = np.tile(np.concatenate([np.ones(low.sum(), bool), np.zeros(high.sum(), bool)]), k)
+    order = np.concatenate([np.nonzero(in_low)[0], np.nonzero(~in_low)[0]])
+    patch, flat = patch[order], flat[order]
+    a = jnp.abs(coeffs)[patch, flat]
+    cb = jnp.broadcast_to(_f64(c), (k, n_coef))[patch, flat]
+    tb = jnp.broadcast_to(_f64(t_min), (k, n_coef))[patch, flat]
+    j0 = _lattice.lattice_index(a * (1.0 - cb), cb, tb)
+    d0 = _lattice.cell_edge(j0, cb, tb)
+    d1 = _lattice.cell_edge(j0 + 1, cb, tb)
+    p0 = a / (cb * d0)
+    p1 = a / (cb * d1)
+    qc = a * (1.0 - cb) / cb
+    n_low_entries = int(k * low.sum())
+    return (a, cb, tb, d0, p0, p1, qc), patch, flat, n_low_entries
+
+
+def _block_ratios(w, consts, n_low_entries):
+    """D_L, D_H for a block of sequences: w (Bb, E) -> two (Bb,) arrays."""
+    a, cb, tb, d0, p0, p1, qc = consts
+    x = a * (1.0 - cb * w)
+    m = x >= tb
+    num = jnp.where(m, jnp.abs(x * jnp.where(x >= d0, p1, p0) - qc), 0.0)
+    den = jnp.where(m, a, 0.0)
+    out = []
+    for sl in (slice(0, n_low_entries), slice(n_low_entries, None)):
+        nsum = jnp.sum(num[:, sl], axis=1)
+        dsum = jnp.sum(den[:, sl], axis=1)
+        ok = dsum > 0
+        out.append(jnp.where(ok, 1.0 - nsum / jnp.where(ok, dsum, 1.0), jnp.nan))
+    return out[0], out[1]
+
+
+@functools.partial(jax.jit, static_argnames=("n_low", "n_high", "block_size", "n_seq"))
+def _batch_random(coeffs, seed, c, t_min, *, n_low, n_high, block_size, n_seq):
+    k, n_coef = coeffs.shape
+    low, high = band_masks(_n_max_from(n_coef), n_low, n_high)
+    consts, patch, flat, nle = _entry_constants(coeffs, c, t_min, low, high)
+    offsets = _entry_offsets(seed, jnp.asarray(patch), jnp.asarray(flat))
+    n_blocks = -(-n_seq // block_size)
+
+    def one(ib):
+        b = ib.astype(jnp.uint64) * np.uint64(block_size) + jnp.arange(block_size, dtype=jnp.uint64)
+        return _block_ratios(_sequence_w(seed, b, offsets), consts, nle)
+
+    dl, dh = jax.lax.map(one, jnp.arange(n_blocks, dtype=jnp.int64))
+    return dl.reshape(-1)[:n_seq], dh.reshape(-1)[:n_seq]
+
+
+@functools.partial(jax.jit, static_argnames=("n_low", "n_high", "block_size"))
+def _batch_array(coeffs, w_batch, c, t_min, *, n_low, n_high, block_size):
+    k, n_coef = coeffs.shape
+    n_seq = w_batch.shape[0]
+    low, high = band_masks(_n_max_from(n_coef), n_low, n_high)
+    consts, patch, flat, nle = _entry_constants(coeffs, c, t_min, low, high)
+    n_blocks = -(-n_seq // block_size)
+    pad = n_blocks * block_size - n_seq
+    wb = jnp.pad(w_batch, ((0, pad), (0, 0), (0, 0)))
+
+    def one(ib):
+        blk = jax.lax.dynamic_slice_in_dim(wb, ib * block_size, block_size, axis=0)
+        return _block_ratios(blk[:, patch, flat], consts, nle)
+
+    dl, dh = jax.lax.map(one, jnp.arange(n_blocks, dtype=jnp.int64))
+    return dl.reshape(-1)[:n_seq], dh.reshape(-1)[:n_seq]
+
+
+def batch_detection_ratio(coeffs, w_batch, c, t_min, n_low: int, n_high: int, *, block_size=1024):
+    """D_L and D_H (eq. 59) of B watermark sequences against the same K patches.
+
+    One jitted call; the B sequences are processed ``block_size`` at a time with
+    ``jax.lax.map`` (memory O(block_size * K * n_coef)), and only the entries of
+    the two bands are touched (for each entry the two candidate cells are
+    precomputed, see ``_entry_constants``), so the work per sequence and entry
+    is a few multiply-adds.
+
+    Args:
+      coeffs: suspect coefficients u', (K, n_coef).
+      w_batch: (B, K, n_coef) array of watermarks, or a :class:`RandomWatermarks`
+        from :func:`random_watermarks` (generated inside the computation).
+      c, t_min: as in :func:`detection_ratio` (scalar, (n_coef,) or (K, n_coef)).
+      n_low, n_high: band limits (static ints).
+      block_size: sequences per block (static).
+
+    Returns:
+      (d_low, d_high), each float64 (B,); nan where the band's S_F is empty.
+      Equal to :func:`detection_ratio` per sequence up to round-off (about 1e-14).
+    """
+    coeffs = _f64(coeffs)
+    if coeffs.ndim != 2:
+        raise ValueError(f"coeffs must be (K, n_coef), got shape {coeffs.shape}")
+    k, n_coef = coeffs.shape
+    n_max = _n_max_from(n_coef)
+    _check_bands(n_low, n_high, n_max)
+    if isinstance(block_size, bool) or not isinstance(block_size, (int, np.integer)):
+        raise TypeError("block_size must be an int")
+    if block_size < 1:
+        raise ValueError("block_size must be >= 1")
+    kw = dict(n_low=int(n_low), n_high=int(n_high))
+    if isinstance(w_batch, RandomWatermarks):
+        if (w_batch.n_patches, w_batch.n_max) != (k, n_max):
+            raise ValueError(
+                f"RandomWatermarks is for K={w_batch.n_patches}, n_max={w_batch.n_max}; "
+                f"coeffs has K={k}, n_max={n_max}"
+            )
+        bs = int(min(block_size, w_batch.n_sequences))
+        return _batch_random(
+            coeffs, w_batch.seed, c, t_min, block_size=bs, n_seq=w_batch.n_sequences, **kw
+        )
+    w_batch = _f64(w_batch)
+    if w_batch.ndim != 3 or w_batch.shape[1:] != (k, n_coef):
+        raise ValueError(f"w_batch must be (B, {k}, {n_coef}), got shape {w_batch.shape}")
+    bs = int(max(1, min(block_size, w_batch.shape[0])))
+    return _batch_array(coeffs, w_batch, c, t_min, block_size=bs, **kw)
