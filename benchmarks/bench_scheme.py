@@ -156,9 +156,8 @@ def run_mesh(name: str, args, tmp: Path) -> dict:
             t0 = time.perf_counter()
             rows = h0_full(target, params, args.wrong_keys, 0 if label == "marked" else 10**6)
             d = np.array([r["d_low"] for r in rows])
-            thr = {p: np.array([float(threshold_for_pfa(p, (r["threshold_low"] - 0.5) /
-                   -float(__import__("scipy").special.ndtri(params.pfa)))) for r in rows])
-                   for p in (1e-2, 1e-3)}  # fmt: skip
+            sig = np.array([r["sigma_low"] for r in rows])
+            thr = {p: np.asarray(threshold_for_pfa(p, sig)) for p in (1e-2, 1e-3)}
             res[f"h0_full_{label}"] = {
                 "n": len(d), "seconds": time.perf_counter() - t0,
                 "mean": float(np.nanmean(d)), "std": float(np.nanstd(d)),
@@ -175,6 +174,7 @@ def run_mesh(name: str, args, tmp: Path) -> dict:
 
 
 def main():
+    global SHARED
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", default="benchmarks/results/scheme.json")
     ap.add_argument("--meshes", default="fandisk.obj,bunny.obj,horse.ply,igea.ply")
@@ -184,7 +184,6 @@ def main():
     ap.add_argument("--repeat-check", action=argparse.BooleanOptionalAction, default=True)
     ap.add_argument("--shared", default=str(SHARED), help="folder of the reference meshes")
     args = ap.parse_args()
-    global SHARED
     SHARED = Path(args.shared)
     if not SHARED.exists():
         print(f"skipped: {SHARED} not found", file=sys.stderr)

@@ -39,6 +39,8 @@ class Detection:
             (Gaussian approximation of Appendix C).
         log10_pfa_low, log10_pfa_high: the same in log10, exact far into the tail.
         threshold_low: the threshold on D_L for ``params.pfa``.
+        sigma_low, sigma_high: the H0 standard deviations of D_L and D_H given the
+            weights |u'| (Appendix C), which set the thresholds.
         watermarked: d_low >= threshold_low.
         n_low, n_high: coefficients in S_L and S_H (eq. 62).
         n_patches: patches placed on the mesh.
@@ -51,6 +53,8 @@ class Detection:
     log10_pfa_low: float
     log10_pfa_high: float
     threshold_low: float
+    sigma_low: float
+    sigma_high: float
     watermarked: bool
     n_low: int
     n_high: int
@@ -111,6 +115,8 @@ def detection_from_coeffs(coeffs, patch_ids, streams, params: Params) -> Detecti
         log10_pfa_low=float(s.log10_pfa_low),
         log10_pfa_high=float(s.log10_pfa_high),
         threshold_low=thr,
+        sigma_low=float(s.sigma_low),
+        sigma_high=float(s.sigma_high),
         watermarked=bool(not math.isnan(d_low) and d_low >= thr),
         n_low=int(s.n_low_used),
         n_high=int(s.n_high_used),
