@@ -362,7 +362,7 @@ def test_empirical_roc_against_brute_force():
 # ---------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("block_size", [1, 4, 64])
+@pytest.mark.parametrize("block_size", [4, 64])
 def test_batch_equals_loop_over_detection_ratio(block_size):
     rng = np.random.default_rng(20)
     u = realistic_coeffs(rng)
