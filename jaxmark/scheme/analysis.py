@@ -125,6 +125,21 @@ class Analyzer:
             jacobi=(lam, phi, u),
         )
 
+    def _reference_point(self, pr, direction, reference, centre, radius):
+        """The key's zero-angle point: the first hit of the centre's ray tilted toward
+        ``reference`` by about radius / 2 along the surface; None on a miss."""
+        t = reference - (reference @ direction) * direction
+        nt = np.linalg.norm(t)
+        if nt < 1e-9:
+            return None
+        angle = 0.5 * radius / max(np.linalg.norm(centre), 1e-9)
+        d = np.cos(angle) * direction + np.sin(angle) * t / nt
+        hit = pr.rays.first_hit(d)
+        if hit is None:
+            return None
+        face, bary, _ = hit
+        return bary @ pr.smoothed[self.fill.faces[face]]
+
     def analyze(self, x, streams, require_all: bool = True, prepared=None) -> Analysis:
         """Analyse positions x (len(self.vertices), 3) with the key's streams.
 
@@ -153,9 +168,12 @@ class Analyzer:
                 for c in charts
             ):
                 continue
+            ref_point = self._reference_point(pr, cand.directions[j], cand.references[j], centre, r)
+            if ref_point is None:
+                continue
             chart = build_chart(
                 y, self.fill.faces, pr.normals, pr.areas, pr.geodesics, face, bary, r,
-                cand.references[j], p.fold_ratio,
+                ref_point, p.fold_ratio,
             )  # fmt: skip
             if chart is None:
                 continue

@@ -7,11 +7,20 @@ distance from the patch centre and an angle.
 * xi: the azimuth of the vertex's offset from the centre, projected on the
   tangent plane at the centre. The tangent plane's normal is the area- and
   distance-weighted mean face normal around the centre (a smooth function of
-  the mesh), and xi = 0 points along the key's reference direction projected
-  on that plane. This replaces the paper's integral angle (eqs 25-26), whose
-  zero-angle geodesic path and isocurve arc lengths are not smooth functions
-  of the mesh; with it the chart is (l cos xi, l sin xi) = l * t / |t|, t the
-  tangential offset — an azimuthal-equidistant map of the patch.
+  the mesh), and xi = 0 points from the centre toward a key-seeded reference
+  POINT on the smoothed surface about L_M / 2 away (the first hit of a ray
+  tilted from the centre's ray toward the key's reference direction), as the
+  paper's zero-angle point on an isocurve. A reference point lies on the
+  surface, so its offset is nearly tangent and its projection never vanishes:
+  a fixed reference DIRECTION projected on the tangent plane degenerates where
+  it nears the normal, and there a tiny tilt of the normal (the watermark
+  itself tilts it) turned the whole azimuth — the fandisk's worst patch had a
+  projected reference of length 0.27 and stalled the closed loop.
+
+This replaces the paper's integral angle (eqs 25-26), whose zero-angle
+geodesic path and isocurve arc lengths are not smooth functions of the mesh;
+the chart is (l cos xi, l sin xi) = l * t / |t|, t the tangential offset: an
+azimuthal-equidistant map of the patch.
 
 A chart is rejected (the candidate is skipped) when any face wholly inside the
 patch has a parameter-plane area below ``fold_ratio`` of its surface area,
@@ -53,7 +62,7 @@ def build_chart(
     hit_face: int,
     hit_bary: np.ndarray,
     radius: float,
-    reference: np.ndarray,
+    reference_point: np.ndarray,
     fold_ratio: float,
 ) -> Chart | None:
     """The chart of one candidate patch, or None when it folds (see module doc)."""
@@ -69,9 +78,10 @@ def build_chart(
     if not nn > 0:
         return None
     normal /= nn
-    e1 = reference - (reference @ normal) * normal
+    off_ref = reference_point - centre
+    e1 = off_ref - (off_ref @ normal) * normal
     n1 = np.linalg.norm(e1)
-    if n1 < 1e-6:
+    if n1 < 0.1 * radius:
         return None
     e1 /= n1
     e2 = np.cross(normal, e1)

@@ -42,7 +42,7 @@ def _chart(sphere, radius, d=(0.3, -0.2, 0.93)):
     normals, areas = face_normals_areas(v, f)
     face, bary, _ = RayCaster(v, f).first_hit(d)
     geo = HeatGeodesics(v, f)
-    ref = np.array([1.0, 0, 0])
+    ref = np.array([1.0, 0, 0])  # a reference point on the unit sphere
     return build_chart(v, f, normals, areas, geo, face, bary, radius, ref, 0.05), d
 
 
