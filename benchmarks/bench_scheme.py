@@ -37,7 +37,7 @@ from jaxmark.mesh.geodesics import HeatGeodesics
 from jaxmark.mesh.io import Mesh, save_mesh
 from jaxmark.metrics import mrms
 from jaxmark.scheme.analysis import Analyzer
-from jaxmark.scheme.embedder import strengths
+from jaxmark.scheme.embedder import h0_mean, strengths
 from jaxmark.scheme.keys import key_streams
 from jaxmark.scheme.statistics import (
     batch_detection_ratio,
@@ -107,7 +107,7 @@ def h0_batch(coeffs, params: Params, n: int, seed: int) -> dict:
     sigma = float(np.sqrt((a[sel] ** 2).sum() / 12) / a[sel].sum())
     rates = {}
     for pfa in (1e-2, 1e-3):
-        thr = float(threshold_for_pfa(pfa, sigma))
+        thr = float(threshold_for_pfa(pfa, sigma, h0_mean(params)))
         rates[str(pfa)] = {"threshold": thr, "measured": float(np.mean(d_low >= thr))}
     return {"n": n, "seconds": dt, "mean": float(d_low.mean()), "std": float(d_low.std()),
             "sigma_stated": sigma, "rates": rates}  # fmt: skip
@@ -157,7 +157,8 @@ def run_mesh(name: str, args, tmp: Path) -> dict:
             rows = h0_full(target, params, args.wrong_keys, 0 if label == "marked" else 10**6)
             d = np.array([r["d_low"] for r in rows])
             sig = np.array([r["sigma_low"] for r in rows])
-            thr = {p: np.asarray(threshold_for_pfa(p, sig)) for p in (1e-2, 1e-3)}
+            mean0 = h0_mean(params)
+            thr = {p: np.asarray(threshold_for_pfa(p, sig, mean0)) for p in (1e-2, 1e-3)}
             res[f"h0_full_{label}"] = {
                 "n": len(d), "seconds": time.perf_counter() - t0,
                 "mean": float(np.nanmean(d)), "std": float(np.nanstd(d)),

@@ -34,7 +34,7 @@ from jaxmark.mesh.geometry import vertex_areas
 from jaxmark.scheme.analysis import Analyzer
 from jaxmark.scheme.keys import watermark_sequence
 from jaxmark.scheme.lattice import embed_coefficients
-from jaxmark.scheme.statistics import detection_ratio
+from jaxmark.scheme.statistics import detection_ratio, h0_v_moments
 from jaxmark.spheroidal.coordinates import jacobi_to_cartesian
 from jaxmark.spheroidal.legendre import degrees_orders
 
@@ -59,9 +59,18 @@ def watermarks(streams, params) -> np.ndarray:
     return np.asarray(watermark_sequence(streams, params.n_candidates, params.n_high))
 
 
+def h0_mean(params) -> float:
+    """The H0 mean of D_L: E[v] for x uniform within its (asymmetric) cell, 1/2 + ~c/2
+    (the paper's Appendix C rounds it to 1/2, which understates Pfa in the far tail)."""
+    return float(h0_v_moments(params.strength)[0])
+
+
 def ratios(coeffs, w, params):
     """The detector's statistics for coefficients (K, n_coef) and watermarks (K, n_coef)."""
-    return detection_ratio(coeffs, w, strengths(params), params.t_min, params.n_low, params.n_high)
+    return detection_ratio(
+        coeffs, w, strengths(params), params.t_min, params.n_low, params.n_high,
+        mean=h0_mean(params),
+    )  # fmt: skip
 
 
 def closed_loop(analyzer: Analyzer, x0: np.ndarray, streams, verbose=None):

@@ -22,7 +22,7 @@ import numpy as np
 
 from jaxmark.mesh.io import Mesh
 from jaxmark.scheme.analysis import Analyzer
-from jaxmark.scheme.embedder import EmbedTrace, closed_loop, ratios, watermarks
+from jaxmark.scheme.embedder import EmbedTrace, closed_loop, h0_mean, ratios, watermarks
 from jaxmark.scheme.keys import KeyStreams, key_streams
 from jaxmark.scheme.params import Params
 from jaxmark.scheme.statistics import threshold_for_pfa
@@ -36,7 +36,9 @@ class Detection:
         d_low, d_high: the detection ratios D_L (degrees 1..N_L) and D_H
             (N_L+1..N_H), eq. 59; NaN where no coefficient passed t_min.
         pfa_low, pfa_high: the analytic false-alarm probabilities P(D >= d | H0)
-            (Gaussian approximation of Appendix C).
+            (Gaussian approximation of Appendix C, with the H0 mean of v for a
+            uniform position within the asymmetric cell, 1/2 + ~c/2, and the
+            variance 1/12, which bounds the exact 0.0817 at c = 0.01 from above).
         log10_pfa_low, log10_pfa_high: the same in log10, exact far into the tail.
         threshold_low: the threshold on D_L for ``params.pfa``.
         sigma_low, sigma_high: the H0 standard deviations of D_L and D_H given the
@@ -105,7 +107,7 @@ def detection_from_coeffs(coeffs, patch_ids, streams, params: Params) -> Detecti
     """The verdict from analysed coefficients (K, n_coef) and the patches' candidate ids."""
     w = watermarks(streams, params)[np.asarray(patch_ids)]
     s = ratios(coeffs, w, params)
-    thr = float(threshold_for_pfa(params.pfa, float(s.sigma_low)))
+    thr = float(threshold_for_pfa(params.pfa, float(s.sigma_low), h0_mean(params)))
     d_low = float(s.d_low)
     return Detection(
         d_low=d_low,
