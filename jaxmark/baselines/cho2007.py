@@ -263,12 +263,17 @@ def _params(params) -> ChoParams:
 def _centre(vertices: np.ndarray, faces: np.ndarray, ref: np.ndarray, kind: str) -> np.ndarray:
     if kind == "vertex":
         return vertices[ref].mean(axis=0)
-    t = vertices[faces]
-    area = 0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1)
+    a = vertices[faces[:, 0]]
+    u = vertices[faces[:, 1]] - a
+    w = vertices[faces[:, 2]] - a
+    cx = u[:, 1] * w[:, 2] - u[:, 2] * w[:, 1]
+    cy = u[:, 2] * w[:, 0] - u[:, 0] * w[:, 2]
+    cz = u[:, 0] * w[:, 1] - u[:, 1] * w[:, 0]
+    area = np.sqrt(cx * cx + cy * cy + cz * cz)  # twice the face areas
     total = area.sum()
     if not total > 0:
         return vertices[ref].mean(axis=0)
-    return (area[:, None] * t.mean(axis=1)).sum(axis=0) / total
+    return (area @ (3.0 * a + u + w)) / (3.0 * total)  # area-weighted face barycentres
 
 
 class _Bins(NamedTuple):
