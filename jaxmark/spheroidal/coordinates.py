@@ -27,6 +27,10 @@ Singular sets and conventions:
   (from below).  **Convention: on the disc (z = 0 or z = -0.0) phi >= 0**, i.e.
   ``phi = +arccos(rho/eps)``.  Off the disc, ``z = 0`` gives ``phi = 0``.
 * On the z axis (``rho = 0``) ``phi = +-pi/2`` and ``lam = atan2(y, x)`` (0 at the origin).
+* Accuracy: ``jacobi_to_cartesian(cartesian_to_jacobi(p))`` reproduces ``p`` to ~1e-15 of
+  ``max(|p|, eps)``.  A point much closer to the origin than ``eps`` has ``phi`` close to
+  ``+-pi/2`` with ``cos(phi) ~ rho / eps``, so its ``x, y`` are only resolved to ~1e-16 ``eps``
+  (a limit of the coordinates in float64, not of the formulas).
 * Derivatives are finite away from the focal disc, the focal circle ``z = 0, rho = eps`` and
   the z axis, where the coordinates themselves are not differentiable.
 """

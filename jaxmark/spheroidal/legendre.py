@@ -99,32 +99,66 @@ def _recursion_tables(n_max: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return a, b, f
 
 
-def _assoc_legendre_ts(t: jax.Array, s: jax.Array, n_max: int) -> jax.Array:
-    """P*_nm from ``t = sin(phi)`` and ``s = cos(phi) >= 0`` given separately.
+@functools.cache
+def _parity(n_max: int) -> np.ndarray:
+    """``(-1)^(n+m)`` as an (n_max+1, n_max+1) float array (eq. 21)."""
+    n = np.arange(n_max + 1)
+    return np.where((n[:, None] + n[None, :]) % 2 == 0, 1.0, -1.0)
 
-    Passing ``s`` directly (rather than ``sqrt(1 - t^2)``) keeps full accuracy near the poles and
-    keeps the derivative finite there.  Returns shape ``t.shape + (n_max+1, n_max+1)``.
-    The recursion runs as a ``lax.scan`` over the degree with all orders at once, so the compile
-    time does not grow with ``n_max``.
+
+def _assoc_legendre_ts(
+    t: jax.Array, s: jax.Array, n_max: int, d: jax.Array | None = None
+) -> jax.Array:
+    """P*_nm from ``t = sin(phi)``, ``s = cos(phi) >= 0`` and ``d = 1 - |t|`` given separately.
+
+    Returns shape ``t.shape + (n_max+1, n_max+1)``.  Passing ``s`` directly (rather than
+    ``sqrt(1 - t^2)``) keeps full accuracy near the poles and the derivative finite there.
+
+    Near the poles ``P*_nm`` is very sensitive to ``|t|`` (``dP*_n0/dt ~ n^2/2 sqrt(2n+1)``):
+    rounding ``sin(phi)`` to a float costs up to ~1e-12 at n = 64, so the recursion is written
+    in terms of ``d = 1 - |t|`` there (default ``1 - |t|``, exact for ``|t| >= 1/2``;
+    :func:`real_harmonics` passes ``s^2 / (1 + |t|)``, accurate to the last bit from ``phi``):
+
+    * ``|t| <= 1/2``: the standard ``P_n = a t P_{n-1} - b P_{n-2}``;
+    * ``|t| > 1/2``: ``P_n = a (P_{n-1} - d P_{n-1}) - b P_{n-2}`` (no rounded ``t``);
+    * ``d < 0.01 / (n_max+1)^2`` (within ~0.14 / n_max rad of a pole), where ``d P_{n-1}`` falls
+      below an ulp of ``P_{n-1}`` and would be rounded away at every step:
+      ``P = A + B``, ``A`` the recursion at ``t = 1`` and ``B`` its (small, accurately carried)
+      deviation ``B_n = a (B_{n-1} - d B_{n-1}) - b B_{n-2} - a d A_{n-1}``.
+
+    The recursion runs on ``|t|``; the parity of eq. 21 restores the sign.  A ``lax.scan`` over
+    the degree with all orders at once keeps the compile time flat in n_max.
     """
     a, b, f = _recursion_tables(n_max)
     size = n_max + 1
     t = jnp.asarray(t, dtype=jnp.float64)
     s = jnp.asarray(s, dtype=jnp.float64)
     t, s = jnp.broadcast_arrays(t, s)
-    te = t[..., None]
+    sgn = jnp.where(t < 0.0, -1.0, 1.0)  # constant for differentiation: d|t|/dt = sgn, also at 0
+    at = sgn * t
+    if d is None:
+        d = 1.0 - at
+    d = jnp.broadcast_to(jnp.asarray(d, dtype=jnp.float64), t.shape)
+    near_pole = at > 0.5
+    split = near_pole & (d < 0.01 / size**2)
+    zero = jnp.zeros_like(d)
+    te = jnp.where(near_pole, 1.0, at)[..., None]
+    d_a = jnp.where(near_pole & ~split, d, zero)[..., None]  # d applied inside A
+    d_b = jnp.where(split, d, zero)[..., None]  # d applied inside B and coupling A -> B
     onehot = np.eye(size)
     p0 = jnp.broadcast_to(jnp.asarray(onehot[0]), t.shape + (size,))  # P*_00 = 1
     if n_max == 0:
         return p0[..., None, :]
     sect0 = jnp.ones_like(t)
+    z = jnp.zeros_like(p0)
 
     def step(carry, xs):
-        p1, p2, sect = carry  # rows n-1, n-2 and P*_{n-1,n-1}
+        a1, a2, b1, b2, sect = carry  # rows n-1 and n-2 of A and B, and P*_{n-1,n-1}
         a_n, b_n, f_n, e_n = xs
         sect = f_n * s * sect
-        p = a_n * te * p1 - b_n * p2 + e_n * sect[..., None]
-        return (p, p1, sect), p
+        a_new = a_n * (te * a1 - d_a * a1) - b_n * a2 + e_n * sect[..., None]
+        b_new = a_n * (b1 - d_b * b1) - b_n * b2 - a_n * (d_b * a1)
+        return (a_new, a1, b_new, b1, sect), a_new + b_new
 
     xs = (
         jnp.asarray(a[1:]),
@@ -132,9 +166,11 @@ def _assoc_legendre_ts(t: jax.Array, s: jax.Array, n_max: int) -> jax.Array:
         jnp.asarray(f[1:]),
         jnp.asarray(onehot[1:]),
     )
-    _, rows = jax.lax.scan(step, (p0, jnp.zeros_like(p0), sect0), xs)
+    _, rows = jax.lax.scan(step, (p0, z, z, z, sect0), xs)
     rows = jnp.moveaxis(rows, 0, -2)  # (..., n_max, size)
-    return jnp.concatenate([p0[..., None, :], rows], axis=-2)
+    p = jnp.concatenate([p0[..., None, :], rows], axis=-2)
+    parity = jnp.where((t < 0.0)[..., None, None], _parity(n_max), 1.0)
+    return p * parity
 
 
 @functools.partial(jax.jit, static_argnames="n_max")
@@ -149,7 +185,8 @@ def assoc_legendre(t: jax.Array, n_max: int) -> jax.Array:
         float64 array of shape ``(..., n_max+1, n_max+1)`` indexed ``[n, m]``, zero for
         ``m > n``.  Standard stable recursion: sectoral
         ``P*_mm = sqrt((2m+1)/(2m)) sqrt(1-t^2) P*_{m-1,m-1}`` (``P*_11 = sqrt(3) sqrt(1-t^2)``),
-        then the three-term recursion in ``n``.  Accurate to ~1e-14 absolute for n_max <= 64.
+        then the three-term recursion in ``n``.  Absolute error below 5e-13 for n_max <= 64
+        (measured against the same recursion in 80-bit precision; the values reach sqrt(2n+1)).
         ``sqrt(1 - t^2)`` is evaluated as ``sqrt((1-t)(1+t))``; its derivative is infinite
         at ``t = +-1``: use :func:`real_harmonics` (which takes ``phi``) for gradients there.
     """
@@ -164,10 +201,54 @@ def _flat_gather(n_max: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return n, np.abs(m), m >= 0
 
 
+@functools.cache
+def _dtheta_tables(n_max: int) -> tuple[np.ndarray, np.ndarray]:
+    """``c1, c2`` with ``dP*_nm/dtheta = c1 P*_{n,m-1} - c2 P*_{n,m+1}`` (theta = pi/2 - phi).
+
+    m = 0: ``-sqrt(n(n+1)/2) P*_n1``; m = 1: ``(sqrt(2n(n+1)) P*_n0 - sqrt((n-1)(n+2)) P*_n2)/2``;
+    m >= 2: ``(sqrt((n+m)(n-m+1)) P*_{n,m-1} - sqrt((n-m)(n+m+1)) P*_{n,m+1})/2``.
+    """
+    size = n_max + 1
+    c1 = np.zeros((size, size))
+    c2 = np.zeros((size, size))
+    for n in range(size):
+        c2[n, 0] = np.sqrt(n * (n + 1) / 2.0)
+        for m in range(1, n + 1):
+            c1[n, m] = 0.5 * np.sqrt((2.0 if m == 1 else 1.0) * (n + m) * (n - m + 1))
+            c2[n, m] = 0.5 * np.sqrt((n - m) * (n + m + 1.0))
+    return c1, c2
+
+
+@functools.partial(jax.custom_jvp, nondiff_argnums=(1,))
 def _legendre_phi(phi: jax.Array, n_max: int) -> jax.Array:
+    """``P*_nm(sin phi)``, shape ``phi.shape + (n_max+1, n_max+1)``, with a closed-form JVP.
+
+    The derivative in ``phi`` comes from the table itself (:func:`_dtheta_tables`) rather than
+    from differentiating the recursion: cheaper to compile and to run, finite at the poles.
+    """
     phi = jnp.asarray(phi, dtype=jnp.float64)
+    t = jnp.sin(phi)
     # |cos(phi)|: phi is meant to lie in [-pi/2, pi/2]; abs() keeps s >= 0 for stray inputs.
-    return _assoc_legendre_ts(jnp.sin(phi), jnp.abs(jnp.cos(phi)), n_max)
+    s = jnp.abs(jnp.cos(phi))
+    d = s * s / (1.0 + jnp.abs(t))  # 1 - |sin(phi)| without cancellation
+    return _assoc_legendre_ts(t, s, n_max, d)
+
+
+@_legendre_phi.defjvp
+def _legendre_phi_jvp(n_max, primals, tangents):
+    (phi,) = primals
+    (phi_dot,) = tangents
+    phi = jnp.asarray(phi, dtype=jnp.float64)
+    p = _legendre_phi(phi, n_max)
+    c1, c2 = _dtheta_tables(n_max)
+    zero = jnp.zeros(p.shape[:-1] + (1,), p.dtype)
+    p_minus = jnp.concatenate([zero, p[..., :-1]], axis=-1)  # P*_{n,m-1}
+    p_plus = jnp.concatenate([p[..., 1:], zero], axis=-1)  # P*_{n,m+1}
+    dp_dtheta = c1 * p_minus - c2 * p_plus
+    # d/dphi = -d/dtheta; beyond |phi| = pi/2 the table is that of the mirrored latitude
+    sign = jnp.where(jnp.cos(phi) < 0.0, 1.0, -1.0)
+    scale = (sign * jnp.asarray(phi_dot, dtype=jnp.float64))[..., None, None]
+    return p, dp_dtheta * scale
 
 
 @functools.partial(jax.jit, static_argnames="n_max")

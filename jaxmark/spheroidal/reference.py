@@ -15,6 +15,9 @@ here is fast or differentiable; everything is explicit loops over ``(n, m)`` and
   ``P*_nm = (-1)^m sqrt(2 (2 - delta_m0)) * scipy``.  scipy 1.17 returns wrong values at exactly
   ``t = +-1`` with ``norm=True`` (e.g. ``1/sqrt(2)`` for every degree at ``t = 1``), so those
   points are replaced by the closed form ``P*_n0(+-1) = (+-1)^n sqrt(2n+1)``, ``P*_nm(+-1) = 0``.
+* Near the poles every float64 route is limited by the rounding of ``t = sin(phi)``: at n = 64
+  scipy is off by up to ~1.3e-12 within 0.3 rad of a pole; :func:`assoc_legendre_longdouble`
+  (the plain recursion in extended precision, from ``phi``) is the reference there.
 * :func:`forward_grid_ref` mirrors the hemisphere samples onto the full sphere and applies the
   plain full-sphere quadrature ``(1/4pi) sum w dlam U e_nm`` to every ``(n, m)``: it checks the
   hemisphere folding of eq. 22 independently (its ``n + m`` odd entries come out ~1e-17,
@@ -29,6 +32,7 @@ import numpy as np
 import scipy.special as sp
 
 __all__ = [
+    "assoc_legendre_longdouble",
     "assoc_legendre_ref",
     "forward_grid_ref",
     "forward_points_ref",
@@ -57,6 +61,39 @@ def assoc_legendre_ref(t: np.ndarray, n_max: int) -> np.ndarray:
         for n in range(n_max + 1):
             out[at_pole, n, 0] = flat[at_pole] ** n * math.sqrt(2 * n + 1)
     return out.reshape(t.shape + (n_max + 1, n_max + 1))
+
+
+def assoc_legendre_longdouble(phi: np.ndarray, n_max: int) -> np.ndarray:
+    """``P*_nm(sin phi)`` by the plain recursion in ``np.longdouble``, from ``phi``.
+
+    ``sin(phi)`` and ``cos(phi)`` are taken in extended precision (80-bit on x86-64), so this
+    is free of the rounding of ``t = sin(phi)`` to float64 that limits every float64 route near
+    the poles (scipy's included).  Returns ``np.longdouble``, shape ``phi.shape + (N+1, N+1)``.
+    Meaningful only where ``np.finfo(np.longdouble).eps < 1e-18``.
+    """
+    ph = np.asarray(phi, dtype=np.longdouble)
+    t = np.sin(ph)
+    s = np.abs(np.cos(ph))
+    one = np.longdouble(1)
+    out = np.zeros(ph.shape + (n_max + 1, n_max + 1), dtype=np.longdouble)
+    out[..., 0, 0] = one
+    for m in range(n_max + 1):
+        if m == 1:
+            out[..., 1, 1] = np.sqrt(np.longdouble(3)) * s
+        elif m > 1:
+            out[..., m, m] = (
+                np.sqrt(np.longdouble(2 * m + 1) / (2 * m)) * s * out[..., m - 1, m - 1]
+            )
+        for n in range(m + 1, n_max + 1):
+            a = np.sqrt(np.longdouble((2 * n - 1) * (2 * n + 1)) / ((n - m) * (n + m)))
+            out[..., n, m] = a * t * out[..., n - 1, m]
+            if n - m >= 2:
+                b = np.sqrt(
+                    np.longdouble((2 * n + 1) * (n + m - 1) * (n - m - 1))
+                    / ((n - m) * (n + m) * (2 * n - 3))
+                )
+                out[..., n, m] -= b * out[..., n - 2, m]
+    return out
 
 
 def real_harmonics_ref(lam: np.ndarray, phi: np.ndarray, n_max: int) -> np.ndarray:

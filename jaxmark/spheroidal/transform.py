@@ -96,6 +96,10 @@ jax.tree_util.register_dataclass(
 )
 
 
+# jitted, so building a plan costs one compilation per (n_phi, n_max), not dozens of eager ops
+_legendre_table = jax.jit(_assoc_legendre_ts, static_argnames="n_max")
+
+
 def make_plan(
     n_max: int = 12, n_phi: int = 64, n_lambda: int = 128, *, lam_transform: str = "dft"
 ) -> TransformPlan:
@@ -122,7 +126,7 @@ def make_plan(
     grid = hemisphere_grid(n_phi, n_lambda)
     t = np.asarray(grid.t)
     s = np.sqrt((1.0 - t) * (1.0 + t))
-    p = np.asarray(_assoc_legendre_ts(jnp.asarray(t), jnp.asarray(s), n_max))  # (J, N, N)
+    p = np.asarray(_legendre_table(t, s, n_max))  # (J, N, N)
     size = n_max + 1
     half = n_max // 2 + 1
     w = np.asarray(grid.weights) / (2.0 * n_lambda)

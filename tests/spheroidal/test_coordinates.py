@@ -10,11 +10,32 @@ import jaxmark  # noqa: F401  (float64)
 from jaxmark.spheroidal import cartesian_to_jacobi, du_direction, jacobi_to_cartesian
 
 TWO_PI = 2.0 * np.pi
+N_PAD = 4096  # every call below is padded to this many points: one XLA compilation each
+
+
+def c2j(p, eps):
+    """cartesian_to_jacobi on (n, 3) points, n <= N_PAD, through one padded shape."""
+    p = np.asarray(p, dtype=np.float64)
+    n = p.shape[0]
+    buf = np.ones((N_PAD, 3))
+    buf[:n] = p
+    lam, phi, u = cartesian_to_jacobi(buf, eps)
+    return np.asarray(lam)[:n], np.asarray(phi)[:n], np.asarray(u)[:n]
+
+
+def j2c(lam, phi, u, eps):
+    """jacobi_to_cartesian on (n,) coordinates through the same padded shape."""
+    lam, phi, u = np.broadcast_arrays(*(np.asarray(a, dtype=np.float64) for a in (lam, phi, u)))
+    n = lam.shape[0]
+    bufs = [np.ones(N_PAD) for _ in range(3)]
+    for b, a in zip(bufs, (lam, phi, u), strict=True):
+        b[:n] = a
+    return np.asarray(jacobi_to_cartesian(*bufs, eps))[:n]
 
 
 def _roundtrip_error(p, eps):
-    lam, phi, u = cartesian_to_jacobi(p, eps)
-    q = np.asarray(jacobi_to_cartesian(lam, phi, u, eps))
+    lam, phi, u = c2j(p, eps)
+    q = j2c(lam, phi, u, eps)
     # The scale of the problem is max(|p|, eps): phi near +-pi/2 carries rho / eps, so x and y
     # of a point much closer to the origin than eps are only resolved to ~1e-16 eps.
     scale = np.maximum(np.linalg.norm(p, axis=-1), eps)
@@ -42,9 +63,9 @@ def test_roundtrip_inside_and_outside_the_spheroid():
     eps, b = 2.0, 1.0
     alpha = np.sqrt(b * b + eps * eps)
     rng = np.random.default_rng(3)
-    d = rng.normal(size=(5000, 3))
+    d = rng.normal(size=(4000, 3))
     d /= np.linalg.norm(d, axis=1, keepdims=True)
-    radius = rng.uniform(0.05, 3.0, size=(5000, 1))
+    radius = rng.uniform(0.05, 3.0, size=(4000, 1))
     p = d * radius * np.array([alpha, alpha, b])  # radius < 1: inside, > 1: outside
     err, (lam, phi, u) = _roundtrip_error(p, eps)
     assert err < 1e-12
@@ -57,13 +78,13 @@ def test_on_the_reference_spheroid_u_is_b():
     rng = np.random.default_rng(4)
     lam = rng.uniform(0, TWO_PI, 500)
     phi = rng.uniform(-np.pi / 2, np.pi / 2, 500)
-    p = jacobi_to_cartesian(lam, phi, b, eps)
+    p = j2c(lam, phi, b, eps)
     alpha2 = b * b + eps * eps
-    p_np = np.asarray(p)
+    p_np = p
     np.testing.assert_allclose(
         (p_np[:, 0] ** 2 + p_np[:, 1] ** 2) / alpha2 + p_np[:, 2] ** 2 / b**2, 1.0, atol=1e-14
     )  # eq. 1
-    lam2, phi2, u2 = cartesian_to_jacobi(p, eps)
+    lam2, phi2, u2 = c2j(p, eps)
     np.testing.assert_allclose(u2, b, rtol=1e-13)
     np.testing.assert_allclose(phi2, phi, atol=1e-13)
     dl = np.angle(np.exp(1j * (np.asarray(lam2) - lam)))
@@ -76,7 +97,7 @@ def test_jacobi_cartesian_jacobi_roundtrip():
     lam = rng.uniform(0, TWO_PI, 3000)
     phi = rng.uniform(-np.pi / 2 + 1e-6, np.pi / 2 - 1e-6, 3000)
     u = eps * 10.0 ** rng.uniform(-1, 2, 3000)
-    lam2, phi2, u2 = cartesian_to_jacobi(jacobi_to_cartesian(lam, phi, u, eps), eps)
+    lam2, phi2, u2 = c2j(j2c(lam, phi, u, eps), eps)
     assert np.max(np.abs(np.asarray(u2) - u) / np.maximum(u, eps)) < 1e-12
     assert np.max(np.abs(np.asarray(phi2) - phi)) < 1e-12
     dl = np.angle(np.exp(1j * (np.asarray(lam2) - lam)))
@@ -88,7 +109,7 @@ def test_equatorial_plane_off_the_focal_disc():
     rho = np.array([1.0 + 1e-12, 1.0 + 1e-6, 1.5, 10.0, 1e6])
     lam0 = np.linspace(0.1, 6.0, rho.size)
     p = np.stack([rho * np.cos(lam0), rho * np.sin(lam0), np.zeros_like(rho)], axis=-1)
-    lam, phi, u = cartesian_to_jacobi(p, eps)
+    lam, phi, u = c2j(p, eps)
     assert np.all(np.asarray(phi) == 0.0)
     np.testing.assert_allclose(u, np.sqrt((rho - eps) * (rho + eps)), rtol=1e-9)
     np.testing.assert_allclose(lam, lam0, atol=1e-14)
@@ -102,7 +123,7 @@ def test_on_the_focal_disc_phi_is_nonnegative(zsign):
     rho = np.array([0.0, 1e-9, 0.3, 1.0, 1.9, 2.0 - 1e-9])
     lam0 = np.linspace(0.0, 5.0, rho.size)
     p = np.stack([rho * np.cos(lam0), rho * np.sin(lam0), np.full_like(rho, zsign)], axis=-1)
-    lam, phi, u = cartesian_to_jacobi(p, eps)
+    lam, phi, u = c2j(p, eps)
     assert np.all(np.asarray(u) == 0.0)
     np.testing.assert_allclose(phi, np.arccos(rho / eps), atol=1e-13)
     assert np.all(np.asarray(phi) >= 0.0)
@@ -113,7 +134,7 @@ def test_on_the_focal_disc_phi_is_nonnegative(zsign):
 def test_focal_circle():
     eps = 1.0
     p = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
-    lam, phi, u = cartesian_to_jacobi(p, eps)
+    lam, phi, u = c2j(p, eps)
     np.testing.assert_array_equal(np.asarray(u), 0.0)
     np.testing.assert_array_equal(np.asarray(phi), 0.0)
     np.testing.assert_allclose(lam, [0.0, 1.5 * np.pi])
@@ -152,7 +173,7 @@ def test_near_the_z_axis(rho):
 def test_longitude_range_edges():
     eps = 1.0
     p = np.array([[1.0, -1e-300, 0.5], [1.0, -1e-17, 0.5], [1.0, 0.0, 0.5], [-1.0, -0.0, 0.0]])
-    lam, phi, u = cartesian_to_jacobi(p, eps)
+    lam, phi, u = c2j(p, eps)
     _check_ranges(lam, phi, u)
     assert np.asarray(lam)[2] == 0.0
 
@@ -177,12 +198,9 @@ def test_du_direction_against_finite_differences_and_jacfwd():
     u = rng.uniform(0.05, 5.0, 50)
     d = np.asarray(du_direction(lam, phi, u, eps))
     h = 1e-6
-    fd = (
-        np.asarray(jacobi_to_cartesian(lam, phi, u + h, eps))
-        - np.asarray(jacobi_to_cartesian(lam, phi, u - h, eps))
-    ) / (2 * h)
+    fd = (j2c(lam, phi, u + h, eps) - j2c(lam, phi, u - h, eps)) / (2 * h)
     np.testing.assert_allclose(d, fd, atol=1e-9)
-    jf = jax.vmap(jax.jacfwd(lambda uu, a, b: jacobi_to_cartesian(a, b, uu, eps)))(
+    jf = jax.jit(jax.vmap(jax.jacfwd(lambda uu, a, b: jacobi_to_cartesian(a, b, uu, eps))))(
         jnp.asarray(u), jnp.asarray(lam), jnp.asarray(phi)
     )
     np.testing.assert_allclose(d, jf, atol=1e-14)
@@ -192,12 +210,16 @@ def test_du_direction_is_normal_to_the_spheroid_u_const():
     # d xyz/du is orthogonal to d xyz/dlam and d xyz/dphi (the coordinates are orthogonal)
     eps = 0.9
     rng = np.random.default_rng(8)
-    lam = jnp.asarray(rng.uniform(0, TWO_PI, 30))
-    phi = jnp.asarray(rng.uniform(-1.4, 1.4, 30))
-    u = jnp.asarray(rng.uniform(0.1, 3.0, 30))
+    lam = jnp.asarray(rng.uniform(0, TWO_PI, 50))
+    phi = jnp.asarray(rng.uniform(-1.4, 1.4, 50))
+    u = jnp.asarray(rng.uniform(0.1, 3.0, 50))
     d = du_direction(lam, phi, u, eps)
-    jl = jax.vmap(jax.jacfwd(lambda a, b, c: jacobi_to_cartesian(a, b, c, eps)))(lam, phi, u)
-    jp = jax.vmap(jax.jacfwd(lambda b, a, c: jacobi_to_cartesian(a, b, c, eps)))(phi, lam, u)
+    jl = jax.jit(jax.vmap(jax.jacfwd(lambda a, b, c: jacobi_to_cartesian(a, b, c, eps))))(
+        lam, phi, u
+    )
+    jp = jax.jit(jax.vmap(jax.jacfwd(lambda b, a, c: jacobi_to_cartesian(a, b, c, eps))))(
+        phi, lam, u
+    )
     assert np.max(np.abs(np.sum(d * jl, -1))) < 1e-13
     assert np.max(np.abs(np.sum(d * jp, -1))) < 1e-13
 
@@ -212,14 +234,11 @@ def test_grad_of_u_matches_finite_differences():
     def u_of(p):
         return cartesian_to_jacobi(p, eps)[2]
 
-    g = np.asarray(jax.vmap(jax.grad(u_of))(jnp.asarray(pts)))
+    g = np.asarray(jax.jit(jax.vmap(jax.grad(u_of)))(jnp.asarray(pts)))
     assert np.all(np.isfinite(g))
     h = 1e-6
     fd = np.stack(
-        [
-            (np.asarray(u_of(pts + h * e)) - np.asarray(u_of(pts - h * e))) / (2 * h)
-            for e in np.eye(3)
-        ],
+        [(c2j(pts + h * e, eps)[2] - c2j(pts - h * e, eps)[2]) / (2 * h) for e in np.eye(3)],
         axis=-1,
     )
     np.testing.assert_allclose(g, fd, atol=1e-8)
@@ -230,13 +249,14 @@ def test_check_grads_cartesian_to_jacobi():
     rng = np.random.default_rng(10)
     pts = jnp.asarray(np.concatenate([rng.normal(size=(6, 3)) * 0.4, rng.normal(size=(6, 3)) * 4]))
 
+    @jax.jit  # one compilation per transformation instead of one per eager op
     def f(p):
         lam, phi, u = cartesian_to_jacobi(p, eps)
         return jnp.stack([jnp.cos(lam), phi, u], axis=-1)
 
     check_grads(f, (pts,), order=1, modes=("fwd", "rev"))
     check_grads(
-        lambda a, b, c: jacobi_to_cartesian(a, b, c, eps),
+        jax.jit(lambda a, b, c: jacobi_to_cartesian(a, b, c, eps)),
         (pts[:, 0] + 3.0, pts[:, 1] * 0.3, jnp.abs(pts[:, 2]) + 0.1),
         order=1,
         modes=("fwd", "rev"),

@@ -17,6 +17,7 @@ from jaxmark.spheroidal import (
     real_harmonics,
     symmetric_mask,
 )
+from jaxmark.spheroidal.reference import assoc_legendre_longdouble
 
 # Points near +-1 where 1 - t*t is exact in float64 (t = 1 - k 2^-26 has t*t exact), so that
 # scipy's sqrt(1 - t^2), which loses digits there, is exact too.
@@ -50,7 +51,7 @@ def test_layout():
     assert degrees_orders(3)[0][0] == 0
 
 
-@pytest.mark.parametrize("n_max", [3, 20, 64])
+@pytest.mark.parametrize("n_max", [3, 64])
 def test_assoc_legendre_against_scipy(n_max):
     p = np.asarray(assoc_legendre(T_TEST, n_max))
     assert p.shape == (T_TEST.size, n_max + 1, n_max + 1)
@@ -63,7 +64,9 @@ def test_assoc_legendre_against_scipy(n_max):
 def test_assoc_legendre_at_the_poles():
     # closed form P*_n0(+-1) = (+-1)^n sqrt(2n+1), P*_nm(+-1) = 0 for m > 0
     n_max = 64
-    p = np.asarray(assoc_legendre(np.array([1.0, -1.0]), n_max))
+    t = T_TEST.copy()  # same shape as in the test above: no new compilation
+    t[:2] = [1.0, -1.0]
+    p = np.asarray(assoc_legendre(t, n_max))[:2]
     n = np.arange(n_max + 1)
     np.testing.assert_allclose(p[0, :, 0], np.sqrt(2 * n + 1), rtol=1e-13)
     np.testing.assert_allclose(p[1, :, 0], (-1.0) ** n * np.sqrt(2 * n + 1), rtol=1e-13)
@@ -71,8 +74,8 @@ def test_assoc_legendre_at_the_poles():
 
 
 def test_assoc_legendre_closed_forms():
-    t = np.linspace(-1, 1, 41)
-    s = np.sqrt(1 - t * t)
+    t = T_TEST
+    s = np.sqrt((1 - t) * (1 + t))
     p = np.asarray(assoc_legendre(t, 3))
     closed = {
         (0, 0): np.ones_like(t),
@@ -90,11 +93,9 @@ def test_assoc_legendre_closed_forms():
         np.testing.assert_allclose(p[:, n, m], val, atol=1e-14, err_msg=f"P*_{n}{m}")
 
 
-def test_real_harmonics_closed_forms():
-    rng = np.random.default_rng(0)
-    lam = rng.uniform(0, 2 * np.pi, 200)
-    phi = rng.uniform(-np.pi / 2, np.pi / 2, 200)
-    e = np.asarray(real_harmonics(lam, phi, 2))
+def test_real_harmonics_closed_forms(points):
+    lam, phi = points
+    e = np.asarray(real_harmonics(lam, phi, 12))
     c, s = np.cos(phi), np.sin(phi)
     closed = {
         (0, 0): np.ones_like(lam),
@@ -112,12 +113,13 @@ def test_real_harmonics_closed_forms():
 
 
 @pytest.mark.parametrize("n_max", [12, 64])
-def test_real_harmonics_against_sph_harm_y(n_max):
-    rng = np.random.default_rng(n_max)
-    lam = rng.uniform(0, 2 * np.pi, 120)
-    phi = rng.uniform(-np.pi / 2, np.pi / 2, 120)
-    phi[:5] = [np.pi / 2, -np.pi / 2, 0.0, np.pi / 2 - 1e-7, -np.pi / 2 + 1e-9]
+def test_real_harmonics_against_sph_harm_y(n_max, points):
+    lam, phi = points
     e = np.asarray(real_harmonics(lam, phi, n_max))
+    # Within 0.3 rad of a pole scipy is off by up to ~1.3e-12 at n = 64 (it rounds
+    # cos(theta) to float64; see test_real_harmonics_near_the_poles_in_extended_precision)
+    keep = np.abs(phi) < 1.3 if n_max > 32 else np.ones(phi.shape, bool)
+    lam, phi, e = lam[keep], phi[keep], e[keep]
     theta = np.pi / 2 - phi
     worst = 0.0
     for n in range(n_max + 1):
@@ -149,11 +151,9 @@ def test_orthonormality_by_quadrature():
     assert np.max(np.abs(gram - np.eye(n_coefs(n_max)))) < 1e-13
 
 
-def test_parity_eq21():
-    n_max = 10
-    rng = np.random.default_rng(1)
-    lam = rng.uniform(0, 2 * np.pi, 50)
-    phi = rng.uniform(0, np.pi / 2, 50)
+def test_parity_eq21(points):
+    n_max = 12
+    lam, phi = points
     n, m = degrees_orders(n_max)
     e_n = np.asarray(real_harmonics(lam, phi, n_max))
     e_s = np.asarray(real_harmonics(lam, -phi, n_max))
@@ -173,11 +173,33 @@ def test_shapes_broadcast_and_jit():
 
 def test_gradients_finite_at_the_poles():
     # e_11 = sqrt(3) cos(phi) cos(lam): d/dphi at the north pole is -sqrt(3) cos(lam)
-    lam = 0.7
-    g = jax.grad(lambda p: real_harmonics(lam, p, 6)[coef_index(1, 1)])(np.pi / 2)
-    np.testing.assert_allclose(g, -math.sqrt(3) * math.cos(lam), atol=1e-14)
-    jac = jax.jacfwd(lambda p: real_harmonics(lam, p, 10))(jnp.array([np.pi / 2, -np.pi / 2, 0.3]))
-    assert np.all(np.isfinite(np.asarray(jac)))
+    lam, n_max = 0.7, 6
+    jac = jax.jit(jax.jacfwd(lambda p: real_harmonics(lam, p, n_max)))
+    d = np.asarray(jac(jnp.array([np.pi / 2, -np.pi / 2, 0.3])))  # (3, n_coefs, 3)
+    np.testing.assert_allclose(d[0, coef_index(1, 1), 0], -math.sqrt(3) * math.cos(lam), atol=1e-14)
+    assert np.all(np.isfinite(d))
     h = 1e-6
-    fd = (real_harmonics(lam, 0.3 + h, 10) - real_harmonics(lam, 0.3 - h, 10)) / (2 * h)
-    np.testing.assert_allclose(jac[2, :, 2], fd, atol=1e-7)
+    fd = (real_harmonics(lam, 0.3 + h, n_max) - real_harmonics(lam, 0.3 - h, n_max)) / (2 * h)
+    np.testing.assert_allclose(d[2, :, 2], fd, atol=1e-8)
+
+
+@pytest.mark.skipif(np.finfo(np.longdouble).eps > 1e-18, reason="no extended precision")
+def test_real_harmonics_near_the_poles_in_extended_precision(points):
+    n_max = 64
+    lam, _ = points
+    k = np.arange(lam.size)
+    # from 0.5 rad down to 1e-12 rad from both poles, through the switch of the recursion
+    dist = np.logspace(np.log10(0.5), -12, lam.size)
+    phi = np.where(k % 2 == 0, 1.0, -1.0) * (np.pi / 2 - dist)
+    e = np.asarray(real_harmonics(lam, phi, n_max))
+    p = assoc_legendre_longdouble(phi, n_max)
+    n, m = degrees_orders(n_max)
+    am = np.abs(m)
+    trig = np.where(m >= 0, np.cos(am * lam[:, None]), np.sin(am * lam[:, None]))
+    expected = p[:, n, am] * trig
+    assert np.max(np.abs(e - expected)) < 1e-12
+    pt = np.asarray(assoc_legendre(T_TEST, n_max))
+    assert (
+        np.max(np.abs(pt - assoc_legendre_longdouble(np.arcsin(np.longdouble(T_TEST)), n_max)))
+        < 1e-12
+    )

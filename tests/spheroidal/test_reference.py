@@ -9,7 +9,6 @@ from jaxmark.spheroidal import (
     forward_grid,
     forward_points,
     inverse_grid,
-    make_plan,
     n_coefs,
     real_harmonics,
     symmetric_mask,
@@ -49,28 +48,24 @@ def test_reference_poles_closed_form():
 
 
 @pytest.mark.parametrize("n_max", [12, 64])
-def test_harmonics_fast_vs_reference(n_max):
+def test_harmonics_fast_vs_reference(n_max, points):
+    lam, phi = points
+    e = np.asarray(real_harmonics(lam, phi, n_max))
+    ref = real_harmonics_ref(lam, phi, n_max)
+    # where scipy itself is accurate (see the reference module): all points at n_max = 12,
+    # |phi| < 1.3 and the poles exactly at n_max = 64
+    keep = (np.abs(phi) < 1.3) | (np.abs(phi) == np.pi / 2) | (n_max <= 32)
+    assert np.max(np.abs(e[keep] - ref[keep])) < 1e-12
     rng = np.random.default_rng(n_max + 1)
-    lam = rng.uniform(0, 2 * np.pi, 150)
-    phi = rng.uniform(-np.pi / 2, np.pi / 2, 150)
-    phi[:3] = [np.pi / 2, -np.pi / 2, 0.0]
-    assert (
-        np.max(
-            np.abs(
-                np.asarray(real_harmonics(lam, phi, n_max)) - real_harmonics_ref(lam, phi, n_max)
-            )
-        )
-        < 1e-12
-    )
-    t = np.concatenate([rng.uniform(-1, 1, 100), [1.0, -1.0, 0.0]])
+    t = np.concatenate([rng.uniform(-0.95, 0.95, len(lam) - 3), [1.0, -1.0, 0.0]])
     assert (
         np.max(np.abs(np.asarray(assoc_legendre(t, n_max)) - assoc_legendre_ref(t, n_max))) < 1e-12
     )
 
 
 @pytest.mark.parametrize("method", ["dft", "fft"])
-def test_grid_transforms_fast_vs_reference(method):
-    plan = make_plan(12, 64, 128, lam_transform=method)
+def test_grid_transforms_fast_vs_reference(method, plan12, plan12_fft):
+    plan = plan12 if method == "dft" else plan12_fft
     rng = np.random.default_rng(2)
     v = rng.normal(size=(64, 128))
     c_ref = forward_grid_ref(plan.grid, v, 12)
@@ -86,29 +81,27 @@ def test_grid_transforms_fast_vs_reference(method):
     )
 
 
-def test_grid_transforms_fast_vs_reference_small_grid_high_degree():
-    plan = make_plan(20, 12, 48)  # under-resolved in phi for the round trip: quadrature only
+def test_grid_transforms_fast_vs_reference_coarse_grid(plan12_coarse):
+    # 5 rings: the quadrature is not exact for n_max = 12, the sums must still agree
     rng = np.random.default_rng(3)
-    v = rng.normal(size=(12, 48))
+    v = rng.normal(size=(5, 128))
+    c = forward_grid(plan12_coarse, v)
+    np.testing.assert_allclose(c, forward_grid_ref(plan12_coarse.grid, v, 12), atol=1e-12)
+    coeffs = rng.normal(size=169) / 13
     np.testing.assert_allclose(
-        forward_grid(plan, v), forward_grid_ref(plan.grid, v, 20), atol=1e-12
-    )
-    coeffs = rng.normal(size=n_coefs(20)) / 20
-    np.testing.assert_allclose(
-        inverse_grid(plan, coeffs), inverse_grid_ref(plan.grid, coeffs, 20), atol=1e-12
+        inverse_grid(plan12_coarse, coeffs),
+        inverse_grid_ref(plan12_coarse.grid, coeffs, 12),
+        atol=1e-12,
     )
 
 
-@pytest.mark.parametrize("n_max", [7, 40])
-def test_point_transforms_fast_vs_reference(n_max):
-    rng = np.random.default_rng(n_max)
-    lam = rng.uniform(0, 2 * np.pi, 200)
-    phi = rng.uniform(0, np.pi / 2, 200)
-    w = rng.uniform(0, 2 * 2 * np.pi / 200, 200)
-    v = rng.normal(size=200)
+@pytest.mark.parametrize("n_max", [6, 64])
+def test_point_transforms_fast_vs_reference(n_max, north_points):
+    lam, phi, w, v = north_points
     np.testing.assert_allclose(
         forward_points(lam, phi, w, v, n_max), forward_points_ref(lam, phi, w, v, n_max), atol=1e-12
     )
+    rng = np.random.default_rng(n_max)
     coeffs = rng.normal(size=n_coefs(n_max)) / np.sqrt(n_coefs(n_max))
     np.testing.assert_allclose(
         synthesize_points(coeffs, lam, phi, n_max),

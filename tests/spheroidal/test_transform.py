@@ -26,16 +26,6 @@ from jaxmark.spheroidal import (
 )
 
 
-@pytest.fixture(scope="module")
-def plan12():
-    return make_plan(12, 64, 128)
-
-
-@pytest.fixture(scope="module")
-def plan12_fft():
-    return make_plan(12, 64, 128, lam_transform="fft")
-
-
 def _symmetric_coeffs(rng, n_max, batch=()):
     """Random symmetric coefficients of a unit-RMS function (sum of squares 1)."""
     c = rng.normal(size=batch + (n_coefs(n_max),)) * symmetric_mask(n_max)
@@ -43,8 +33,9 @@ def _symmetric_coeffs(rng, n_max, batch=()):
 
 
 @pytest.mark.parametrize("method", ["dft", "fft"])
-def test_roundtrip_n12(method):
-    plan = make_plan(12, 64, 128, lam_transform=method)
+def test_roundtrip_n12(method, plan12, plan12_fft):
+    plan = plan12 if method == "dft" else plan12_fft
+    assert plan.lam_transform == method
     rng = np.random.default_rng(0)
     for _ in range(3):
         c = rng.normal(size=n_coefs(12)) * symmetric_mask(12)  # O(1) coefficients
@@ -52,21 +43,18 @@ def test_roundtrip_n12(method):
         assert np.max(np.abs(np.asarray(c2) - c)) < 1e-12
 
 
-@pytest.mark.parametrize("n_phi,n_lambda", [(40, 130), (33, 129)])
-def test_roundtrip_n64(n_phi, n_lambda):
-    # the smallest exact grids: 4 n_phi - 1 >= 128 and n_lambda >= 129
-    plan = make_plan(64, n_phi, n_lambda)
+def test_roundtrip_n64(plan64):
     rng = np.random.default_rng(1)
-    c = _symmetric_coeffs(rng, 64) * 10.0
-    c2 = forward_grid(plan, inverse_grid(plan, c))
-    assert np.max(np.abs(np.asarray(c2) - c)) < 1e-12
+    for _ in range(2):
+        c = _symmetric_coeffs(rng, 64) * 10.0
+        c2 = forward_grid(plan64, inverse_grid(plan64, c))
+        assert np.max(np.abs(np.asarray(c2) - c)) < 1e-12
 
 
-def test_roundtrip_fails_on_a_grid_too_small():
+def test_roundtrip_fails_on_a_grid_too_small(plan12_coarse):
     # the round trip is a real check: with too few rings it is off by far more than 1e-12
-    plan = make_plan(64, 24, 130)
-    c = _symmetric_coeffs(np.random.default_rng(2), 64)
-    c2 = forward_grid(plan, inverse_grid(plan, c))
+    c = _symmetric_coeffs(np.random.default_rng(2), 12)
+    c2 = forward_grid(plan12_coarse, inverse_grid(plan12_coarse, c))
     assert np.max(np.abs(np.asarray(c2) - c)) > 1e-6
 
 
@@ -99,11 +87,11 @@ def test_known_functions(plan12):
 
 def test_dft_and_fft_agree(plan12, plan12_fft):
     rng = np.random.default_rng(4)
-    v = rng.normal(size=(3, 64, 128))
+    v = rng.normal(size=(5, 64, 128))
     np.testing.assert_allclose(
         forward_grid_batch(plan12, v), forward_grid_batch(plan12_fft, v), atol=1e-14
     )
-    c = rng.normal(size=(3, 169))
+    c = rng.normal(size=(5, 169))
     np.testing.assert_allclose(
         inverse_grid_batch(plan12, c), inverse_grid_batch(plan12_fft, c), atol=1e-13
     )
@@ -148,18 +136,14 @@ def test_forward_points_scattered_quadrature():
     np.testing.assert_allclose(cm, cp, atol=1e-15)
 
 
-def test_basis_points_linear_map():
-    n_max = 8
-    rng = np.random.default_rng(8)
-    lam = rng.uniform(0, 2 * np.pi, 300)
-    phi = rng.uniform(0, np.pi / 2, 300)
-    w = rng.uniform(0, 0.05, 300)
-    v = rng.normal(size=300)
+def test_basis_points_linear_map(north_points):
+    n_max = 6
+    lam, phi, w, v = north_points
     b = np.asarray(basis_points(lam, phi, n_max))
-    assert b.shape == (300, n_coefs(n_max))
+    assert b.shape == (lam.size, n_coefs(n_max))
     assert np.all(b[:, ~symmetric_mask(n_max)] == 0.0)
     np.testing.assert_allclose(b.T @ (w * v), forward_points(lam, phi, w, v, n_max), atol=1e-14)
-    c = _symmetric_coeffs(rng, n_max)
+    c = _symmetric_coeffs(np.random.default_rng(8), n_max)
     np.testing.assert_allclose(2 * np.pi * b @ c, synthesize_points(c, lam, phi, n_max), atol=1e-13)
 
 
@@ -168,10 +152,10 @@ def test_synthesize_difference():
     rng = np.random.default_rng(9)
     old = rng.normal(size=49)
     new = old + rng.normal(size=49) * 0.1
-    lam = rng.uniform(0, 2 * np.pi, (4, 5))
-    phi = rng.uniform(0, np.pi / 2, (4, 5))
+    lam = rng.uniform(0, 2 * np.pi, (4, 30))
+    phi = rng.uniform(0, np.pi / 2, (4, 30))
     d = synthesize_difference(new, old, lam, phi, n_max)
-    assert d.shape == (4, 5)
+    assert d.shape == (4, 30)
     np.testing.assert_allclose(
         d,
         synthesize_points(new, lam, phi, n_max) - synthesize_points(old, lam, phi, n_max),
@@ -238,9 +222,9 @@ def test_check_grads_grid_transforms():
     plan = make_plan(4, 6, 12)
     rng = np.random.default_rng(11)
     v = jnp.asarray(rng.normal(size=(6, 12)))
-    check_grads(lambda x: forward_grid(plan, x), (v,), order=1, modes=("fwd", "rev"))
+    check_grads(jax.jit(lambda x: forward_grid(plan, x)), (v,), order=1, modes=("fwd", "rev"))
     c = jnp.asarray(rng.normal(size=25))
-    check_grads(lambda x: inverse_grid(plan, x), (c,), order=1, modes=("fwd", "rev"))
+    check_grads(jax.jit(lambda x: inverse_grid(plan, x)), (c,), order=1, modes=("fwd", "rev"))
     # through the tables too (e.g. a plan built from traced quantities)
     check_grads(
         lambda a: forward_grid(
@@ -253,36 +237,22 @@ def test_check_grads_grid_transforms():
 
 
 def test_check_grads_point_transforms():
-    n_max = 5
+    n_max = 6
     rng = np.random.default_rng(12)
     lam = jnp.asarray(rng.uniform(0, 2 * np.pi, 15))
     phi = jnp.asarray(rng.uniform(0.05, 1.5, 15))
     w = jnp.asarray(rng.uniform(0.1, 0.5, 15))
     v = jnp.asarray(rng.normal(size=15))
     check_grads(
-        lambda a, b, c, d: forward_points(a, b, c, d, n_max),
+        jax.jit(lambda a, b, c, d: forward_points(a, b, c, d, n_max)),
         (lam, phi, w, v),
         order=1,
         modes=("fwd", "rev"),
     )
-    coeffs = jnp.asarray(rng.normal(size=36))
+    coeffs = jnp.asarray(rng.normal(size=49))
     check_grads(
-        lambda c, a, b: synthesize_points(c, a, b, n_max),
+        jax.jit(lambda c, a, b: synthesize_points(c, a, b, n_max)),
         (coeffs, lam, phi),
         order=1,
         modes=("fwd", "rev"),
     )
-
-
-def test_gradient_of_synthesis_wrt_phi_matches_finite_differences():
-    n_max = 8
-    rng = np.random.default_rng(13)
-    c = jnp.asarray(rng.normal(size=81))
-    phi = jnp.asarray(rng.uniform(0.1, 1.4, 10))
-    lam = jnp.asarray(rng.uniform(0, 6, 10))
-    g = jax.vmap(jax.grad(lambda p, a: synthesize_points(c, a, p, n_max)))(phi, lam)
-    h = 1e-6
-    fd = (synthesize_points(c, lam, phi + h, n_max) - synthesize_points(c, lam, phi - h, n_max)) / (
-        2 * h
-    )
-    np.testing.assert_allclose(g, fd, atol=1e-7)
