@@ -1,7 +1,8 @@
 """Geodesic distance by libigl's heat method (Crane, Weischedel, Wardetzky 2013).
 
-``HeatGeodesics(V, F)`` runs ``igl.heat_geodesics_precompute`` once per mesh
-(factorizing the heat and Poisson systems); ``distance(source)`` is then one
+``HeatGeodesics(V, F, t)`` runs ``igl.heat_geodesics_precompute`` once per mesh
+(factorizing the heat and Poisson systems) with heat time t (libigl's default,
+the squared mean edge length, when t is None); ``distance(source)`` is then one
 ``igl.heat_geodesics_solve`` per source vertex. The heat method's distance at
 its own source is about +-2e-4 rather than 0 (FACTS.md); it is subtracted.
 The mesh must have no unreferenced vertices (libigl's precompute fails).
@@ -16,12 +17,15 @@ import numpy as np
 class HeatGeodesics:
     """Prefactored heat-method distances on one mesh (V (n, 3), F (m, 3))."""
 
-    def __init__(self, vertices: np.ndarray, faces: np.ndarray):
+    def __init__(self, vertices: np.ndarray, faces: np.ndarray, t: float | None = None):
         self._data = igl.HeatGeodesicsData()
         v = np.ascontiguousarray(vertices, dtype=np.float64)
         f = np.ascontiguousarray(faces, dtype=np.int64)
         try:
-            igl.heat_geodesics_precompute(v, f, self._data)
+            if t is None:
+                igl.heat_geodesics_precompute(v, f, self._data)
+            else:
+                igl.heat_geodesics_precompute(v, f, float(t), self._data)
         except Exception as exc:  # libigl raises a bare RuntimeError
             raise ValueError(f"heat-geodesic precomputation failed on this mesh: {exc}") from exc
         self.n_vertices = len(v)

@@ -17,6 +17,15 @@ Two filters are offered:
 ``"taubin"``
     ``iterations`` passes of Taubin's lambda|mu filter (lambda = 0.6,
     pass band k_PB = 0.1), which keeps the low frequencies and the volume.
+``"geometric"``
+    One backward-Euler step ``(M + t K) Y = M X`` with M the barycentric vertex
+    areas of the current geometry, K the graph Laplacian with every edge given
+    the cotangent weight of an equilateral pair (1/sqrt 3), t = strength * area:
+    noise-stable weights at a geometric (resolution-independent) scale. Under
+    midpoint subdivision of the fandisk it keeps the patch layout (frame
+    change 4e-4, same patches) where the default changes the scale by 12% and
+    moves every patch; but the remaining chart shift (~1% of L_M) still takes
+    D_L to chance, and after 0.3% noise D_L was 0.68-0.69 against 0.77.
 ``"cotan"``
     One backward-Euler step of the cotangent (Laplace-Beltrami) flow,
     ``(M - t L) Y = M X`` with t = strength * total area, rebuilt from the
@@ -33,7 +42,10 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from jaxmark.mesh.geometry import adjacency
+from jaxmark.mesh.geometry import adjacency, vertex_areas
+
+
+METHODS = ("geometric", "implicit", "taubin", "cotan")
 
 
 @dataclass(frozen=True)
@@ -54,10 +66,8 @@ class SmoothingParams:
     k_pb: float = 0.1
 
     def __post_init__(self):
-        if self.method not in ("implicit", "taubin", "cotan"):
-            raise ValueError(
-                f"smoothing method must be 'implicit', 'taubin' or 'cotan', not {self.method!r}"
-            )
+        if self.method not in METHODS:
+            raise ValueError(f"smoothing method must be one of {METHODS}, not {self.method!r}")
         if not self.strength > 0 or self.iterations < 0:
             raise ValueError("smoothing strength must be > 0 and iterations >= 0")
 
@@ -76,7 +86,10 @@ class Smoother:
             raise ValueError("mesh has isolated vertices; remove unreferenced vertices first")
         self._deg = deg
         self._faces = np.asarray(faces, dtype=np.int64)
-        if params.method == "cotan":
+        if params.method == "geometric":
+            # Every edge gets the cotangent weight of an equilateral triangle pair.
+            self._stiff = (sp.diags(deg) - a).tocsc() / np.sqrt(3.0)
+        elif params.method == "cotan":
             pass
         elif params.method == "implicit":
             d = sp.diags(deg)
@@ -87,6 +100,11 @@ class Smoother:
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         p = self.params
+        if p.method == "geometric":
+            v = np.asarray(x, dtype=np.float64)
+            mass = sp.diags(vertex_areas(v, self._faces))
+            t = p.strength * mass.diagonal().sum()
+            return spla.splu((mass + t * self._stiff).tocsc()).solve(mass @ v)
         if p.method == "cotan":
             import igl
 

@@ -120,7 +120,7 @@ class Analyzer:
             smoothed=y,
             normals=normals,
             areas=areas,
-            geodesics=HeatGeodesics(y, self.fill.faces),
+            geodesics=HeatGeodesics(y, self.fill.faces, p.heat_time),
             rays=RayCaster(y, self.fill.faces),
             jacobi=(lam, phi, u),
         )

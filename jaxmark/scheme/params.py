@@ -42,6 +42,9 @@ class Params:
             folded or crushed chart).
         n_candidates: candidate patches drawn from the key.
         smoothing: how the analysis copy is smoothed.
+        heat_time: the heat method's time step t on the unit-radius smoothed mesh
+            (None: libigl's default, the squared mean edge length, which depends
+            on the mesh's resolution).
         max_iterations: closed-loop embedding iterations at most.
         target_ratio: the embedder stops once the blind re-analysis gives
             D_L and D_H at least this.
@@ -64,6 +67,7 @@ class Params:
     fold_ratio: float = 0.05
     n_candidates: int = 128
     smoothing: SmoothingParams = field(default_factory=SmoothingParams)
+    heat_time: float | None = None
     max_iterations: int = 12
     target_ratio: float = 0.9995
     anderson_memory: int = 4
