@@ -44,7 +44,6 @@ import scipy.sparse.linalg as spla
 
 from jaxmark.mesh.geometry import adjacency, vertex_areas
 
-
 METHODS = ("geometric", "implicit", "taubin", "cotan")
 
 
