@@ -14,10 +14,12 @@ For a mirror-symmetric ``U(lam, -phi) = U(lam, phi)`` (eq. 20) the parity of eq.
 Coefficients use the flat layout ``n*n + n + m`` of :mod:`jaxmark.spheroidal.legendre`;
 ``values[j, k] = U(lam_k, phi_j)`` on a :class:`~jaxmark.spheroidal.grid.HemisphereGrid`.
 
-On the grid the forward transform is an ``rfft`` over ``lam`` followed by one Legendre
-contraction over the latitude rings with the quadrature weights folded into the table; the
-inverse is the transposed contraction followed by an ``irfft``.  Everything is float64, jitted and
-differentiable (forward and reverse mode).
+On the grid the forward transform is a real DFT over ``lam`` restricted to the orders
+``0..n_max`` (one matrix product with a cos/sin table, or ``rfft`` with
+``make_plan(..., lam_transform="fft")``) followed by one Legendre contraction over the latitude
+rings with the quadrature weights folded into the table; the inverse is the transposed
+contraction followed by the inverse real DFT (a matrix product, or ``irfft``).  Everything is
+float64, jitted and differentiable (forward and reverse mode).
 """
 
 from __future__ import annotations
@@ -183,14 +185,21 @@ def _check_coeffs(coeffs: jax.Array, n_max: int) -> None:
 
 
 def _lam_analysis(plan: TransformPlan, values: jax.Array) -> jax.Array:
-    """``sum_k U_jk (cos, sin)(m lam_k)`` for m = 0..n_max: ``(..., J, K) -> (..., J, M, 2)``."""
+    """``sum_k U_bjk (cos, sin)(m lam_k)`` for m = 0..n_max: ``(B, J, K) -> (M, 2, B, J)``.
+
+    The ``dft`` path is one matrix product ``(2M, K) x (B J, K)^T`` whose output is already
+    order-major, as the Legendre step wants it (measured ~1.5x faster than ``(B J, K) x (K, 2M)``
+    followed by a transpose at B = 1000 on 64 x 128).
+    """
     size = plan.n_max + 1
+    batch, n_phi, n_lambda = values.shape
     if plan.lam_transform == "fft":
-        spec = jnp.fft.rfft(values, axis=-1)[..., :size]
-        return jnp.stack([spec.real, -spec.imag], axis=-1)
-    n_lambda = plan.grid.n_lambda
-    x = values @ plan.fourier.reshape(n_lambda, 2 * size)
-    return x.reshape(x.shape[:-1] + (size, 2))
+        spec = jnp.fft.rfft(values, axis=-1)[..., :size]  # (B, J, M)
+        x = jnp.stack([spec.real, -spec.imag], axis=0)  # (2, B, J, M)
+        return jnp.transpose(x, (3, 0, 1, 2))
+    fq = jnp.transpose(plan.fourier, (1, 2, 0)).reshape(2 * size, n_lambda)  # rows (m, c)
+    x = jnp.einsum("qk,nk->qn", fq, values.reshape(batch * n_phi, n_lambda))
+    return x.reshape(size, 2, batch, n_phi)
 
 
 def _lam_synthesis(plan: TransformPlan, g: jax.Array) -> jax.Array:
@@ -207,16 +216,19 @@ def _lam_synthesis(plan: TransformPlan, g: jax.Array) -> jax.Array:
     return g @ plan.fourier.reshape(n_lambda, 2 * size).T
 
 
-def _forward_grid(plan: TransformPlan, values: jax.Array) -> jax.Array:
+def _forward_batch(plan: TransformPlan, values: jax.Array) -> jax.Array:
+    """``(B, n_phi, n_lambda) -> (B, n_coefs)``: Fourier step, then one batched Legendre matmul."""
     values = jnp.asarray(values, dtype=jnp.float64)
     grid_shape = (plan.grid.n_phi, plan.grid.n_lambda)
-    if values.shape[-2:] != grid_shape:
-        raise ValueError(f"values must end in {grid_shape}, got {values.shape}")
-    x = _lam_analysis(plan, values)  # (..., J, M, 2)
-    c = jnp.einsum("...jmc,mji->...mic", x, plan.analysis)
-    c = c.reshape(c.shape[:-3] + (-1,))
-    c = jnp.concatenate([c, jnp.zeros(c.shape[:-1] + (1,), c.dtype)], axis=-1)
-    return c[..., _forward_index(plan.n_max)]
+    if values.ndim != 3 or values.shape[-2:] != grid_shape:
+        raise ValueError(f"values must be (B, *{grid_shape}), got {values.shape}")
+    size = plan.n_max + 1
+    batch, n_phi = values.shape[:2]
+    x = _lam_analysis(plan, values).reshape(size, 2 * batch, n_phi)  # rows (c, b)
+    c = jnp.matmul(x, plan.analysis)  # (M, 2B, I): weights folded into the table
+    c = jnp.transpose(c.reshape(size, 2, batch, -1), (2, 0, 3, 1)).reshape(batch, -1)
+    c = jnp.concatenate([c, jnp.zeros((batch, 1), c.dtype)], axis=-1)
+    return c[:, _forward_index(plan.n_max)]
 
 
 def _inverse_grid(plan: TransformPlan, coeffs: jax.Array) -> jax.Array:
@@ -242,7 +254,7 @@ def forward_grid(plan: TransformPlan, values: jax.Array) -> jax.Array:
     """
     if jnp.ndim(values) != 2:
         raise ValueError(f"values must be (n_phi, n_lambda), got shape {jnp.shape(values)}")
-    return _forward_grid(plan, values)
+    return _forward_batch(plan, jnp.asarray(values)[None])[0]
 
 
 @jax.jit
@@ -266,12 +278,13 @@ def inverse_grid(plan: TransformPlan, coeffs: jax.Array) -> jax.Array:
 def forward_grid_batch(plan: TransformPlan, values: jax.Array) -> jax.Array:
     """:func:`forward_grid` over a leading patch axis: ``(B, n_phi, n_lambda) -> (B, n_coefs)``.
 
-    Equal to ``jax.vmap(forward_grid, in_axes=(None, 0))``: one batched ``rfft`` and one
-    contraction over the whole batch.
+    Equal to ``jax.vmap(forward_grid, in_axes=(None, 0))``, computed as one Fourier step over
+    the whole batch (a single matrix product, or a batched ``rfft``) and one batched Legendre
+    matrix product per order.
     """
     if jnp.ndim(values) != 3:
         raise ValueError(f"values must be (B, n_phi, n_lambda), got shape {jnp.shape(values)}")
-    return jax.vmap(_forward_grid, in_axes=(None, 0))(plan, values)
+    return _forward_batch(plan, values)
 
 
 @jax.jit
