@@ -75,8 +75,10 @@ class TransformPlan:
             DFT over ``lam`` restricted to the orders ``0..n_max`` that the transform needs.
         n_max: maximum degree (static).
         lam_transform: ``"dft"`` (default: the Fourier step over ``lam`` as one matrix product
-            with ``fourier``, the fastest on CPU for ``n_max`` up to ~100) or ``"fft"``
-            (``jnp.fft.rfft`` / ``irfft``); both give the same numbers to rounding (static).
+            with ``fourier``; 2-3x faster than XLA's FFT on CPU at n_max = 12 on 64 x 128, see
+            ``benchmarks/bench_transforms.py``) or ``"fft"`` (``jnp.fft.rfft`` / ``irfft``,
+            O(n_lambda log n_lambda) per ring, for large grids); both give the same numbers to
+            rounding (static).
     """
 
     grid: HemisphereGrid
