@@ -178,6 +178,43 @@ def _cmd_demo(args):
         )
 
 
+def _cmd_tune(args):
+    from jaxmark import load_mesh
+    from jaxmark.tune import tune
+
+    out = Path(args.output)
+    if out.exists() and not args.overwrite:
+        raise CLIError(f"{out} exists; pass --overwrite to replace it")
+    if args.steps < 1:
+        raise CLIError("--steps must be >= 1")
+    attacks = tuple(a.strip() for a in args.attacks.split(",") if a.strip())
+    if not attacks:
+        raise CLIError("--attacks is empty")
+    params = _params(args)
+    key = _key(args)
+    mesh = load_mesh(args.input)
+    t0 = time.perf_counter()
+    try:
+        tuned = tune(
+            mesh, key, params, attacks=attacks, steps=args.steps, learning_rate=args.lr,
+            budget=args.budget, worst=args.worst, granularity=args.granularity,
+            seed=args.seed, progress_bar=not args.no_progress,
+        )  # fmt: skip
+    except KeyError as exc:
+        raise CLIError(str(exc).strip("'\"")) from exc
+    tuned.save(out)
+    c = ", ".join(f"{v:.4f}" for v in tuned.strengths_by_degree[1 : params.n_low + 1])
+    start, final = tuned.info["start_margins"], tuned.info["final_margins"]
+    print(
+        f"tuned c_1..c_{params.n_low} = {c} in {time.perf_counter() - t0:.0f} s "
+        f"(MRMS proxy {tuned.expected_proxy:.3e}); margins "
+        + ", ".join(
+            f"{a} {s:+.3f} -> {f:+.3f}" for a, s, f in zip(attacks, start, final, strict=True)
+        )
+        + f"; saved to {out}"
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="jaxmark", description=__doc__.split("\n\n")[0])
     sub = ap.add_subparsers(dest="command", required=True)
@@ -216,6 +253,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, required=True)
     p.add_argument("--overwrite", action="store_true")
     p.set_defaults(func=_cmd_attack)
+
+    p = sub.add_parser("tune", help="tune per-degree strengths against attacks (optax)")
+    p.add_argument("input")
+    p.add_argument("output", help="JSON file for the tuned strengths")
+    key_args(p)
+    scheme_args(p)
+    p.add_argument(
+        "--attacks",
+        default="B_noise_0.3,E_taubin_2",
+        help="differentiable attacks, comma-separated (paper A-G, noise_X, taubin_N)",
+    )
+    p.add_argument("--steps", type=int, default=60, help="optimizer steps")
+    p.add_argument("--lr", type=float, default=0.1, help="Adam learning rate on log c")
+    p.add_argument("--budget", type=float, help="MRMS proxy budget (default: that of --strength)")
+    p.add_argument("--worst", type=float, default=0.0, help="weight of the worst case (0..1)")
+    p.add_argument("--granularity", choices=("degree", "band"), default="degree")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--overwrite", action="store_true", help="allow replacing OUT")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_tune)
 
     p = sub.add_parser("demo", help="embed, attack and detect on a procedural mesh")
     p.set_defaults(func=_cmd_demo)

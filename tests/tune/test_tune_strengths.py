@@ -1,0 +1,143 @@
+"""The strength tuner: its model agrees with the detector, steps are reproducible and
+stay within the budget, and the result reaches embed/detect and JSON."""
+
+import contextlib
+import json
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from jaxmark import Mesh, Params, detect, embed
+from jaxmark.scheme import embedder
+from jaxmark.scheme.embedder import ratios, strengths
+from jaxmark.tune import StrengthTuner, TunedStrengths, build_problem, tune
+from jaxmark.tune.strengths import (
+    _embedded,
+    _tuned_detection,
+    adam,
+    expected_proxy,
+    params_support_degrees,
+)
+
+PARAMS = Params(n_patches=3, n_high=8)  # the same as conftest.py's
+KEY = "tune test key"
+
+ATTACKS = ("B_noise_0.3", "E_taubin_2")
+
+
+@pytest.fixture(scope="module")
+def problem(blob):
+    return build_problem(blob, KEY, PARAMS, attacks=ATTACKS)
+
+
+def test_model_detection_equals_the_detector(problem):
+    kp = problem.keys[0]
+    c = jnp.asarray(strengths(PARAMS))
+    wu, moved, j0 = _embedded(kp, c, problem.consts)
+    # The embedded coefficients are lattice points: D_L = 1.
+    clean = ratios(np.asarray(wu), np.asarray(kp.w), PARAMS)
+    assert float(clean.d_low) == pytest.approx(1.0, abs=1e-12)
+    rng = np.random.default_rng(0)
+    for scale in (0.002, 0.02):  # inside the cells, and wrapped into other cells
+        u_att = wu * (1 + scale * rng.normal(size=wu.shape))
+        got = _tuned_detection(u_att, wu, moved, j0, c, kp.w, problem.consts)
+        ref = ratios(np.asarray(u_att), np.asarray(kp.w), PARAMS)
+        assert float(got.d_low) == pytest.approx(float(ref.d_low), abs=1e-10)
+
+
+def test_model_gradient_against_finite_differences(problem):
+    kp = problem.keys[0]
+    c0 = jnp.asarray(strengths(PARAMS))
+    wu, moved, j0 = _embedded(kp, c0, problem.consts)
+    u_att = wu * (1 + 0.003 * np.random.default_rng(1).normal(size=wu.shape))
+    deg = np.asarray(problem.degree)
+
+    def f(cd):  # cells held (j0, j1, xi fixed): the derivative the tuner follows
+        c = cd[deg]
+        wu_c = kp.u0 + c * (wu - kp.u0) / c0
+        return _tuned_detection(u_att, wu_c, moved, j0, c, kp.w, problem.consts).margin
+
+    cd = jnp.full(PARAMS.n_high + 1, 0.01)
+    g = np.asarray(jax.grad(f)(cd))
+    h = 1e-9
+    for n in range(1, PARAMS.n_low + 1):
+        e = jnp.zeros_like(cd).at[n].set(h)
+        fd = (float(f(cd + e)) - float(f(cd - e))) / (2 * h)
+        assert fd == pytest.approx(g[n], rel=1e-4, abs=1e-8)
+
+
+def test_expected_proxy_is_quadratic_and_close_to_realized(problem):
+    c = np.full(PARAMS.n_high + 1, 0.01)
+    p1 = expected_proxy(problem, c)
+    assert expected_proxy(problem, 2 * c) == pytest.approx(2 * p1, rel=1e-12)
+    assert problem.uniform_proxy() == pytest.approx(p1, rel=1e-12)
+    tuner = StrengthTuner(problem, adam(0.1))
+    _, realized = tuner.evaluate(tuner.init(0).theta)
+    assert 0.5 * p1 < realized < 2.0 * p1
+
+
+def test_tuner_steps_reproducible_within_budget(problem):
+    tuner = StrengthTuner(problem, adam(0.1), n_samples=1)
+
+    def run():
+        state = tuner.init(seed=3)
+        infos = []
+        for _ in range(4):
+            state, info = tuner.update(state)
+            infos.append(info)
+        return state, infos
+
+    s1, i1 = run()
+    s2, i2 = run()
+    np.testing.assert_array_equal(np.asarray(s1.theta), np.asarray(s2.theta))
+    for info in i1:
+        assert float(info.expected_proxy) <= tuner.budget * (1 + 1e-9)
+        c = np.asarray(info.strengths)
+        assert np.all((c[1:] >= tuner.c_min) & (c[1:] <= tuner.c_max))
+        np.testing.assert_allclose(c[PARAMS.n_low + 1 :], PARAMS.c_high)
+    assert not np.allclose(np.asarray(s1.theta), np.asarray(tuner.init(3).theta))
+
+
+def test_tune_returns_a_usable_result(problem, blob, tmp_path):
+    tuned = tune(blob, KEY, PARAMS, problem=problem, steps=10, learning_rate=0.1,
+                 progress_bar=False, seed=0)  # fmt: skip
+    info = tuned.info
+    assert len(info["history"]["objective"]) == 10
+    # On the same draws, the Taubin margin improves.
+    assert info["final_margins"][1] > info["start_margins"][1]
+    assert tuned.expected_proxy <= tuned.budget * (1 + 1e-9)
+    path = tuned.save(tmp_path / "tuned.json")
+    back = TunedStrengths.load(path)
+    assert back == tuned
+    assert json.loads(path.read_text())["format"] == "jaxmark.tune.strengths/1"
+    assert back.params().n_high == PARAMS.n_high if params_support_degrees() else True
+    vec = back.strengths()
+    assert vec.shape == ((PARAMS.n_high + 1) ** 2,)
+    # The strengths reach the embedder and the detector.
+    v, f = blob
+    ctx = contextlib.nullcontext() if params_support_degrees() else back.applied()
+    params = back.params() if params_support_degrees() else PARAMS
+    with ctx:
+        np.testing.assert_array_equal(embedder.strengths(params), vec)
+        marked = embed(Mesh(vertices=v, faces=f), KEY, params)
+        det = detect(marked, KEY, params)
+    assert det.watermarked and det.d_low > 0.99
+    # Detected with the wrong (uniform) strengths, the lattice no longer fits.
+    assert detect(marked, KEY, PARAMS).d_low < det.d_low - 0.1
+    # Outside the block the uniform strengths are back.
+    np.testing.assert_array_equal(embedder.strengths(PARAMS), np.where(vec > 0, 0.01, 0))
+
+
+def test_band_granularity_gives_todays_params(blob):
+    t = TunedStrengths((0.02,) * 6 + (0.01,) * 3, n_low=5, n_high=8, granularity="band")
+    p = t.params(PARAMS)
+    assert (p.strength, p.c_high) == (0.02, 0.01)
+    np.testing.assert_array_equal(strengths(p), t.strengths())
+    with pytest.raises(ValueError, match="N_L"):
+        t.params(PARAMS.replace(n_high=9))
+    with pytest.raises(ValueError, match="strengths"):
+        TunedStrengths((0.01,) * 3, n_low=5, n_high=8)
+    with pytest.raises(ValueError, match="format"):
+        TunedStrengths.from_json('{"format": "other"}')
