@@ -57,7 +57,7 @@ def test_smoothing_is_linear_and_reduces_roughness(method):
 
 def test_smoothing_rejects_bad_params():
     with pytest.raises(ValueError, match="smoothing method"):
-        SmoothingParams(method="cotan")
+        SmoothingParams(method="median")
 
 
 def test_frame_is_invariant_to_similarity_transforms():
