@@ -178,6 +178,64 @@ def _cmd_demo(args):
         )
 
 
+def _cmd_evaluate(args):
+    from jaxmark.evaluate import EvalConfig, Settings, resolve_attacks, run_evaluation
+
+    def floats(text, what):
+        try:
+            vals = tuple(float(x) for x in text.split(",") if x.strip())
+        except ValueError:
+            raise CLIError(f"{what} takes numbers separated by commas, got {text!r}") from None
+        if not vals:
+            raise CLIError(f"{what} is empty")
+        return vals
+
+    meshes = tuple(m for m in args.meshes.split(",") if m.strip())
+    if not meshes:
+        raise CLIError("--meshes is empty")
+    for m in meshes:
+        if not Path(m).is_file():
+            raise CLIError(f"mesh file {m} not found")
+    for name in ("trials", "wrong_keys", "h0_sequences", "mrms_samples"):
+        if getattr(args, name) is not None and getattr(args, name) < (1 if name == "trials" else 0):
+            raise CLIError(f"--{name.replace('_', '-')} must be >= {1 if name == 'trials' else 0}")
+    settings = Settings(
+        params=_params(args),
+        wrong_keys=args.wrong_keys,
+        h0_sequences=args.h0_sequences,
+        mrms_samples=args.mrms_samples,
+        seed=args.seed,
+    )
+    config = EvalConfig(
+        meshes=meshes,
+        attacks=resolve_attacks(args.attacks),
+        trials=args.trials,
+        out=Path(args.out),
+        settings=settings,
+        strengths=floats(args.strengths, "--strengths"),
+        mrms_trials=args.mrms_trials,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        progress=not args.no_progress,
+        plots=not args.no_plots,
+    )
+    try:
+        res = run_evaluation(config)
+    except KeyboardInterrupt:
+        print(
+            f"jaxmark evaluate: interrupted; what finished is in {args.out}/records.jsonl: "
+            "run the same command again to resume",
+            file=sys.stderr,
+        )
+        raise SystemExit(130) from None
+    print(f"{res.new_records} new records, {res.seconds:.0f} s; tables in {args.out}/tables.md")
+    if res.failures:
+        raise CLIError(
+            f"{len(res.failures)} jobs failed (see {args.out}/errors.jsonl); "
+            "run again to retry them"
+        )
+
+
 def _cmd_tune(args):
     from jaxmark import load_mesh
     from jaxmark.tune import tune
@@ -253,6 +311,35 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, required=True)
     p.add_argument("--overwrite", action="store_true")
     p.set_defaults(func=_cmd_attack)
+
+    p = sub.add_parser("evaluate", help="Tables I and II: EER under attacks, MRMS")
+    p.add_argument("--meshes", required=True, help="mesh files, comma-separated")
+    p.add_argument(
+        "--attacks",
+        default="paper",
+        help="paper, liris, letters A-K or preset names, comma-separated",
+    )
+    p.add_argument("--trials", type=int, default=10, help="keys per mesh (H1 trials a cell)")
+    p.add_argument("--wrong-keys", type=int, default=20, help="full wrong keys per trial")
+    p.add_argument(
+        "--h0-sequences",
+        type=int,
+        default=1000,
+        help="random watermark sequences per trial (the paper's H0 protocol)",
+    )
+    p.add_argument("--out", required=True, help="output folder (resumed if it exists)")
+    p.add_argument(
+        "--workers", type=int, default=0, help="local processes (default: one per core; 1: inline)"
+    )
+    p.add_argument("--scheduler", help="Dask scheduler address: run on that cluster")
+    p.add_argument("--strengths", default="0.003,0.006,0.01", help="c_nm of Table II")
+    p.add_argument("--mrms-trials", type=int, help="embeddings per strength (default --trials)")
+    p.add_argument("--mrms-samples", type=int, default=100_000, help="MRMS samples a side")
+    p.add_argument("--seed", type=int, default=0, help="run seed (keys, attacks, H0)")
+    p.add_argument("--no-plots", action="store_true", help="do not write the PNG figures")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    scheme_args(p)
+    p.set_defaults(func=_cmd_evaluate)
 
     p = sub.add_parser("tune", help="tune per-degree strengths against attacks (optax)")
     p.add_argument("input")

@@ -1,0 +1,77 @@
+"""Trial plumbing that needs no mesh: attack names, seeds and keys, the batch H0's Pfa."""
+
+import jax
+import numpy as np
+import pytest
+
+import jaxmark  # noqa: F401  (float64)
+from jaxmark import Params
+from jaxmark.attacks import LIRIS_ATTACKS, PAPER_ATTACKS
+from jaxmark.evaluate.trials import (
+    Settings,
+    batch_log10_pfa,
+    derive_seed,
+    params_from_dict,
+    params_to_dict,
+    raw_key,
+    resolve_attacks,
+    wrong_key,
+)
+from jaxmark.scheme.embedder import h0_mean, strengths
+from jaxmark.scheme.keys import watermark_mask
+from jaxmark.scheme.statistics import batch_detection_ratio, detection_ratio, random_watermarks
+
+
+def test_resolve_attacks():
+    assert resolve_attacks("paper") == tuple(PAPER_ATTACKS)
+    assert resolve_attacks("liris") == tuple(LIRIS_ATTACKS)
+    assert resolve_attacks("A, b,H,A") == ("A_similarity", "B_noise_0.3", "H_simplification_0.2")
+    assert resolve_attacks("noise_0.1,J_H+B") == ("noise_0.1", "J_H+B")
+    with pytest.raises(ValueError, match="unknown attack 'Z'"):
+        resolve_attacks("Z")
+    with pytest.raises(ValueError, match="no attack"):
+        resolve_attacks(" , ")
+
+
+def test_seeds_are_stable_and_distinct():
+    # SHA-256 based: the same on every machine and in every process.
+    assert derive_seed(0, "fandisk", "A_similarity", 3, "attack") == derive_seed(
+        0, "fandisk", "A_similarity", 3, "attack"
+    )
+    seeds = {derive_seed(0, "m", "a", t, "attack") for t in range(100)}
+    assert len(seeds) == 100 and all(0 <= s < 2**63 for s in seeds)
+    assert derive_seed(1, "m", "a", 0) != derive_seed(0, "m", "a", 0)
+    np.testing.assert_array_equal(raw_key(2**32 + 7), np.array([1, 7], dtype=np.uint32))
+
+
+def test_wrong_keys_differ():
+    a = np.asarray(jax.random.key_data(wrong_key(0, "m", "a", 0, 0).watermark))
+    b = np.asarray(jax.random.key_data(wrong_key(0, "m", "a", 0, 1).watermark))
+    assert not np.array_equal(a, b)
+
+
+def test_params_round_trip_and_fingerprint():
+    p = Params(n_patches=3, n_high=8)
+    assert params_from_dict(params_to_dict(p)) == p
+    assert Settings(p).fingerprint() != Settings(p, wrong_keys=5).fingerprint()
+
+
+def test_batch_log10_pfa_is_each_sequence_exact_pfa():
+    """The per-sequence Pfa equals detection_ratio's for that very watermark."""
+    params = Params(n_patches=3, n_high=8)
+    rng = np.random.default_rng(0)
+    n_coef = (params.n_high + 1) ** 2
+    # coefficients spread across t_min, so that which entries count depends on w
+    coeffs = np.where(watermark_mask(params.n_high), 10 ** rng.uniform(-3.3, -1, (3, n_coef)), 0)
+    c = strengths(params)
+    rw = random_watermarks(raw_key(12345), 200, 3, params.n_high)  # the small run's B
+    d_low, _ = batch_detection_ratio(coeffs, rw, c, params.t_min, params.n_low, params.n_high)
+    got = batch_log10_pfa(coeffs, rw, params, block=64)  # 4 blocks
+    w = np.asarray(rw.materialize())
+    for b in list(range(20)) + list(range(190, 200)):
+        # what detect() states for this watermark: its own sigma, the detector's H0 mean
+        ref = detection_ratio(coeffs, w[b], c, params.t_min, params.n_low, params.n_high,
+                              mean=h0_mean(params))  # fmt: skip
+        assert float(ref.d_low) == pytest.approx(float(d_low[b]), abs=1e-12)
+        assert got[b] == pytest.approx(float(ref.log10_pfa_low), rel=1e-9, abs=1e-12)
+    assert np.all(got < 0) and np.unique(got).size == 200
