@@ -3,31 +3,30 @@
 For each mesh (bunny, fandisk from ../shared/meshes; skipped when absent), with
 the paper's parameters (K = 7, N_L = 5, N_H = 12, c = 0.01):
 
-1. **Tune** per-degree strengths c_1..c_5 (:func:`jaxmark.tune.tune`) on one
-   training key under differentiable noise and Taubin attacks (each followed by a
-   random similarity), at the expected MRMS proxy of uniform c = 0.01.
-2. **Same MRMS.** Embed one calibration key with the tuned strengths, measure the
-   real MRMS (Metro, :func:`jaxmark.metrics.mrms`) against that of uniform
-   c = 0.01 on the same key, and scale the tuned low band by the ratio (the MRMS
-   is nearly proportional to c).
-3. **EER** under the paper's attacks (the real, non-differentiable attacks of
-   :data:`jaxmark.attacks.PAPER_ATTACKS`, similarity included), for uniform and
-   for tuned strengths, on ``--keys`` evaluation keys (not the training key):
-   H1 = D_L of the attacked marked meshes with their key; H0 = D_L of the same
-   attacked coefficients (same patches) with ``--h0`` random watermark sequences
-   (the paper's "many keys per patch group"); EER from Gaussian fits
+1. **EER, tuned against uniform at the same MRMS** (phase ``eer``). For each of
+   ``--keys`` keys (a key whose K patches cannot be placed is skipped): embed
+   with uniform c = 0.01; tune c_1..c_5 for that key (:func:`jaxmark.tune.tune`,
+   differentiable paper noise B, C and Taubin E, F, each followed by a random
+   similarity) at the realized MRMS proxy of the uniform embedding (the tuner
+   is per key: the embedder knows the key); embed with the tuned strengths. Both
+   real MRMS (Metro, :func:`jaxmark.metrics.mrms`) are recorded. Then the paper's
+   attacks (the real, non-differentiable ones of
+   :data:`jaxmark.attacks.PAPER_ATTACKS`, similarity included): H1 = D_L of the
+   attacked marked mesh with its key; H0 = D_L of the same attacked coefficients
+   (same patches) with ``--h0`` random watermark sequences (the paper's "many keys
+   per patch group"); EER from Gaussian fits
    (:func:`jaxmark.scheme.statistics.gaussian_eer`). With so few H1 samples the
-   EERs are indicative only; the JSON also has the raw D_L values.
-4. **Adversarial** (:func:`jaxmark.tune.adversarial.compare`) on the uniform
-   embedding of the first evaluation key: the MRMS at which the white-box and the
-   no-key attacks defeat the detector, against paper noise and Taubin smoothing,
-   and noise / smoothing scaled to the adversaries' MRMS.
+   EERs are indicative only; the JSON also has every D_L.
+2. **Adversarial** (phase ``adversarial``, :func:`jaxmark.tune.adversarial.compare`)
+   on the uniform embedding of the first key: the MRMS at which the white-box and
+   the no-key attacks defeat the detector, against paper noise and Taubin
+   smoothing, and noise / smoothing scaled to the adversaries' MRMS.
 
     .venv/bin/python benchmarks/bench_tune.py --mesh fandisk
-    .venv/bin/python benchmarks/bench_tune.py --mesh bunny --phases tune,eer
+    .venv/bin/python benchmarks/bench_tune.py --mesh bunny --phases eer --keys 2
 
-Results: benchmarks/results/tune/<mesh>.json (merged with an existing file, phase
-by phase).
+Results: benchmarks/results/tune/<mesh>.json (phases merged into an existing
+file) and the tuned strengths of each key, <mesh>_<key>_tuned.json.
 """
 
 from __future__ import annotations
@@ -83,38 +82,30 @@ def key_streams_of(key):
     return key_streams(key)
 
 
-def phase_tune(mesh, params, args, out):
+def _tune_for(mesh, key, params, args):
     from jaxmark.tune import tune
     from jaxmark.tune.strengths import build_problem
 
     t0 = time.perf_counter()
-    problem = build_problem(mesh, [f"{args.mesh}-train-0"], params, attacks=TRAIN_ATTACKS)
+    problem = build_problem(mesh, key, params, attacks=TRAIN_ATTACKS)
     t_build = time.perf_counter() - t0
     t0 = time.perf_counter()
     tuned = tune(mesh, None, params, problem=problem, steps=args.steps, learning_rate=0.1,
                  n_samples=1, worst=args.worst, seed=0, progress_bar=False)  # fmt: skip
-    t_tune = time.perf_counter() - t0
-    path = ROOT / "benchmarks" / "results" / "tune" / f"{args.mesh}_tuned.json"
-    tuned.save(path)
-    out["tune"] = {
-        "train_attacks": list(TRAIN_ATTACKS),
-        "steps": args.steps,
-        "worst": args.worst,
+    info = {
         "build_s": t_build,
-        "tune_s": t_tune,
+        "tune_s": time.perf_counter() - t0,
         "strengths_by_degree": list(tuned.strengths_by_degree),
-        "budget_proxy": tuned.budget,
-        "expected_proxy": tuned.expected_proxy,
-        "start_margins": tuned.info["start_margins"],
-        "final_margins": tuned.info["final_margins"],
-        "objective_first_last": [
-            tuned.info["history"]["objective"][0],
-            tuned.info["history"]["objective"][-1],
-        ],  # fmt: skip
-        "saved": str(path.relative_to(ROOT)),
+        "budget_realized_proxy": tuned.budget,
+        "realized_proxy": tuned.info["realized_proxy"],
+        "model_margins_start": tuned.info["start_margins"],
+        "model_margins_end": tuned.info["final_margins"],
     }
-    _log(f"tuned in {t_tune:.0f} s: c = {np.round(tuned.strengths_by_degree, 4).tolist()}")
-    return tuned
+    _log(f"{key}: tuned in {info['tune_s']:.0f} s: c = "
+         f"{np.round(tuned.strengths_by_degree[: params.n_low + 1], 4).tolist()}, model margins "
+         f"{np.round(info['model_margins_start'], 3).tolist()} -> "
+         f"{np.round(info['model_margins_end'], 3).tolist()}")  # fmt: skip
+    return tuned, info
 
 
 def _embed(mesh, key, params, tuned=None):
@@ -129,65 +120,72 @@ def _embed(mesh, key, params, tuned=None):
     return marked, trace, time.perf_counter() - t0
 
 
-def phase_eer(mesh, params, args, out, tuned):
+def phase_eer(mesh, params, args, out):
+    """Per key: embed with c = 0.01, tune for that key at the same realized MRMS proxy,
+    embed with the tuned strengths; then the real attacks, H1 and H0."""
+    import contextlib
+
+    from jaxmark import PatchError
     from jaxmark.attacks import PAPER_ATTACKS
     from jaxmark.metrics import mrms
     from jaxmark.scheme.embedder import strengths
     from jaxmark.scheme.statistics import gaussian_eer
 
     v, f = np.asarray(mesh.vertices), np.asarray(mesh.faces)
-    keys = [f"{args.mesh}-eval-{i}" for i in range(args.keys)]
-    # Calibration: the same real MRMS as uniform c = 0.01, on the first key.
-    mu, tr_u, t_u = _embed(mesh, keys[0], params)
-    m_u = float(mrms(v, f, mu.vertices, f, n_samples=args.samples))
-    mt, _, _ = _embed(mesh, keys[0], params, tuned)
-    m_t = float(mrms(v, f, mt.vertices, f, n_samples=args.samples))
-    ratio = m_u / m_t
-    cal = tuned.scaled(ratio)
-    _log(f"MRMS uniform {m_u:.3e}, tuned {m_t:.3e}: low band scaled by {ratio:.3f}")
-    settings = {"uniform": None, "tuned": cal}
-    marked = {"uniform": {keys[0]: (mu, tr_u, t_u)}, "tuned": {}}
-    res = {"calibration": {"mrms_uniform": m_u, "mrms_tuned_before": m_t, "scale": ratio,
-                           "strengths_by_degree": list(cal.strengths_by_degree)}}  # fmt: skip
     names = args.attacks.split(",") if args.attacks else list(PAPER_ATTACKS)
-    for label, tun in settings.items():
-        c_vec = strengths(params) if tun is None else tun.strengths()
-        per = {"mrms": [], "embed_s": [], "attacks": {}}
-        for key in keys:
-            if key not in marked[label]:
-                marked[label][key] = _embed(mesh, key, params, tun)
-            mk, trace, dt = marked[label][key]
-            per["mrms"].append(float(mrms(v, f, mk.vertices, f, n_samples=args.samples)))
-            per["embed_s"].append(dt)
-            _log(f"{label} {key}: embedded in {dt:.0f} s, MRMS {per['mrms'][-1]:.3e}")
-        for name in names:
-            h1, h0 = [], []
-            for ik, key in enumerate(keys):
-                mk = marked[label][key][0]
+    res = {"train_attacks": list(TRAIN_ATTACKS), "steps": args.steps, "worst": args.worst,
+           "keys": [], "skipped_keys": [], "tuning": {}}  # fmt: skip
+    per = {lab: {"mrms": [], "embed_s": [], "raw": {n: ([], []) for n in names}}
+           for lab in ("uniform", "tuned")}  # fmt: skip
+    first = None
+    i = 0
+    while len(res["keys"]) < args.keys and i < args.keys + 4:
+        key = f"{args.mesh}-eval-{i}"
+        i += 1
+        try:
+            mu = _embed(mesh, key, params)
+        except PatchError as exc:
+            res["skipped_keys"].append([key, str(exc)])
+            _log(f"{key}: skipped ({exc})")
+            continue
+        tuned, info = _tune_for(mesh, key, params, args)
+        mt = _embed(mesh, key, params, tuned)
+        res["keys"].append(key)
+        res["tuning"][key] = info
+        tuned.save(Path(args.out) / f"{args.mesh}_{key}_tuned.json")
+        for lab, (mk, _, dt), tun in (("uniform", mu, None), ("tuned", mt, tuned)):
+            per[lab]["mrms"].append(float(mrms(v, f, mk.vertices, f, n_samples=args.samples)))
+            per[lab]["embed_s"].append(dt)
+            c_vec = strengths(params) if tun is None else tun.strengths()
+            for name in names:
                 for s in range(args.seeds):
-                    import contextlib
-
                     ctx = tun.applied() if tun is not None else contextlib.nullcontext()
                     with ctx:
-                        det, d0 = _h1_h0(mk, key, params, PAPER_ATTACKS[name], 1000 * ik + s,
+                        det, d0 = _h1_h0(mk, key, params, PAPER_ATTACKS[name], 1000 * i + s,
                                          args.h0, c_vec)  # fmt: skip
-                    h1.append(det.d_low)
-                    h0.append(d0)
-            h0 = np.concatenate(h0)
+                    per[lab]["raw"][name][0].append(det.d_low)
+                    per[lab]["raw"][name][1].append(d0)
+            last = ", ".join(f"{n[:1]} {per[lab]['raw'][n][0][-1]:.3f}" for n in names)
+            _log(f"{key} {lab}: MRMS {per[lab]['mrms'][-1]:.3e}, D_L {last}")
+        if first is None:
+            first = (mu[0], key)
+    for lab in ("uniform", "tuned"):
+        attacks = {}
+        for name in names:
+            h1 = np.asarray(per[lab]["raw"][name][0])
+            h0 = np.concatenate(per[lab]["raw"][name][1])
             h0 = h0[np.isfinite(h0)]
-            h1a = np.asarray(h1)
-            e = gaussian_eer(h0, h1a) if len(h1a) >= 2 else None
-            per["attacks"][name] = {
-                "d_low": h1,
-                "h0_mean": float(h0.mean()),
-                "h0_std": float(h0.std(ddof=1)),
-                "log10_eer": None if e is None else float(e.log10_eer),
-            }
-            _log(f"{label} {name}: D_L {np.round(h1, 4).tolist()}, "
-                 f"log10 EER {per['attacks'][name]['log10_eer']}")  # fmt: skip
-        res[label] = per
+            e = gaussian_eer(h0, h1) if len(h1) >= 2 else None
+            attacks[name] = {"d_low": h1.tolist(), "h0_mean": float(h0.mean()),
+                             "h0_std": float(h0.std(ddof=1)),
+                             "log10_eer": None if e is None else float(e.log10_eer)}  # fmt: skip
+        res[lab] = {"mrms": per[lab]["mrms"], "embed_s": per[lab]["embed_s"], "attacks": attacks}
+    for name in names:
+        u, t = res["uniform"]["attacks"][name], res["tuned"]["attacks"][name]
+        _log(f"{name}: mean D_L {np.mean(u['d_low']):.4f} -> {np.mean(t['d_low']):.4f}, "
+             f"log10 EER {u['log10_eer']} -> {t['log10_eer']}")  # fmt: skip
     out["eer"] = res
-    return marked["uniform"][keys[0]][0], keys[0]
+    return first
 
 
 def phase_adversarial(mesh, params, args, out, marked=None, key=None):
@@ -208,7 +206,7 @@ def phase_adversarial(mesh, params, args, out, marked=None, key=None):
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--mesh", choices=sorted(FILES), required=True)
-    p.add_argument("--phases", default="tune,eer,adversarial")
+    p.add_argument("--phases", default="eer,adversarial")
     p.add_argument("--steps", type=int, default=30, help="tuner steps")
     p.add_argument("--worst", type=float, default=0.0, help="worst-case weight of the tuner")
     p.add_argument("--keys", type=int, default=2, help="evaluation keys")
@@ -226,7 +224,6 @@ def main(argv=None) -> int:
         return 0
     import jaxmark
     from jaxmark import Params, load_mesh
-    from jaxmark.tune import TunedStrengths
 
     mesh = load_mesh(path)
     params = Params()
@@ -236,20 +233,14 @@ def main(argv=None) -> int:
     out["machine"] = {"cpus": os.cpu_count(), "platform": platform.platform(),
                       "jaxmark": jaxmark.__version__}  # fmt: skip
     phases = args.phases.split(",")
-    tuned = None
-    tuned_path = ROOT / "benchmarks" / "results" / "tune" / f"{args.mesh}_tuned.json"
     marked = key = None
     t_all = time.perf_counter()
 
     def save():
         out_path.write_text(json.dumps(out, indent=1, default=float) + "\n")
 
-    if "tune" in phases:
-        tuned = phase_tune(mesh, params, args, out)
-        save()
     if "eer" in phases:
-        tuned = tuned or TunedStrengths.load(tuned_path)
-        marked, key = phase_eer(mesh, params, args, out, tuned)
+        marked, key = phase_eer(mesh, params, args, out)
         save()
     if "adversarial" in phases:
         phase_adversarial(mesh, params, args, out, marked, key)

@@ -91,6 +91,8 @@ __all__ = [
     "TunerState",
     "build_problem",
     "expected_proxy",
+    "fit_budget",
+    "realized_proxy",
     "tune",
 ]
 
@@ -199,6 +201,47 @@ def expected_proxy(problem: TuneProblem, strengths_by_degree) -> float:
     """Expected MRMS proxy of an embedding with strengths c_n (N_H + 1,)."""
     c = np.asarray(strengths_by_degree, dtype=np.float64)
     return float(np.sqrt(np.sum(c**2 * problem.energies())))
+
+
+@jax.jit
+def _realized_proxy2(problem, c_deg):
+    c = jnp.asarray(c_deg)[problem.degree]
+    total = 0.0
+    for kp in problem.keys:
+        wu, _, _ = _embedded(kp, c, problem.consts)
+        d = (wu - kp.u0)[:, np.asarray(kp.analysis.rows)].reshape(-1)
+        total = total + d @ kp.q @ d
+    return total / len(problem.keys)
+
+
+def realized_proxy(problem: TuneProblem, strengths_by_degree) -> float:
+    """The MRMS proxy of the first Gauss-Newton step of the real embedding with
+    strengths c_n (N_H + 1,), for the problem's keys (root mean square over keys):
+    the lattice offsets as they fall for these keys, not their expectation. On the
+    fandisk it was within 3% of the Metro MRMS of the closed-loop embedding, the
+    expected proxy within 30% (a few degree-1 coefficients dominate the sum)."""
+    return float(np.sqrt(_realized_proxy2(problem, jnp.asarray(strengths_by_degree))))
+
+
+def fit_budget(problem: TuneProblem, strengths_by_degree, budget: float, degrees=None,
+               iterations: int = 8) -> np.ndarray:  # fmt: skip
+    """Scale c_n on ``degrees`` (default 1..N_L) so that the realized proxy is at most
+    ``budget``, and as close to it as the lattice allows (fixed-point iterations on
+    the scale; the offsets are re-drawn by the lattice at each scale, so a few
+    percent below is typical). Returns c_n (N_H + 1,)."""
+    c = np.array(strengths_by_degree, dtype=np.float64)
+    idx = np.arange(1, problem.n_low + 1) if degrees is None else np.asarray(degrees)
+    best, lowest = None, (np.inf, c.copy())
+    for _ in range(iterations):
+        r = realized_proxy(problem, c)
+        if r <= budget * (1 + 1e-9) and (best is None or r > best[0]):
+            best = (r, c.copy())
+        if r < lowest[0]:
+            lowest = (r, c.copy())
+        if abs(r / budget - 1.0) < 1e-3:
+            break
+        c[idx] = np.clip(c[idx] * budget / r * (0.999 if r > budget else 1.0), 1e-4, 0.5)
+    return (best or lowest)[1]
 
 
 def _streams(key) -> KeyStreams:
@@ -465,11 +508,9 @@ def _update(problem, state, budget, energies, *, optimizer, hyper):
     return TunerState(theta, opt_state, key, state.step + 1), info
 
 
-@functools.partial(jax.jit, static_argnames=("hyper",))
-def _evaluate(problem, theta, key, budget, energies, *, hyper):
-    _, _, n_samples, c_min, c_max = hyper
-    c = budget_strengths(problem, theta, budget, energies, c_min, c_max)
-    return margins(problem, c, key, n_samples)
+@functools.partial(jax.jit, static_argnames=("n_samples",))
+def _evaluate_c(problem, c_deg, key, *, n_samples):
+    return margins(problem, c_deg, key, n_samples)
 
 
 @functools.lru_cache(maxsize=16)
@@ -488,13 +529,14 @@ class StrengthTuner:
             object to reuse the compiled step.
         budget: the expected MRMS proxy allowed (default: that of the base
             strengths, i.e. "the same distortion as the start").
-        worst: weight of the worst case (soft-min over attacks) in the objective.
+        worst: weight of the worst case (soft-min over attacks) in the objective
+            (0: the expected case, the mean over attacks).
         temperature: of the soft-min, in margin units.
         n_samples: random draws per random attack per step.
         c_min, c_max: bounds of every tuned strength.
     """
 
-    def __init__(self, problem, optimizer=None, *, budget=None, worst=0.5, temperature=0.02,
+    def __init__(self, problem, optimizer=None, *, budget=None, worst=0.0, temperature=0.02,
                  n_samples=1, c_min=1e-3, c_max=0.2):  # fmt: skip
         self.problem = problem
         self.optimizer = adam(0.05) if optimizer is None else optimizer
@@ -522,8 +564,8 @@ class StrengthTuner:
 
     def evaluate(self, theta, seed: int = 0):
         """Per-attack margins and the realized proxy at theta (fresh draws from ``seed``)."""
-        m, proxy = _evaluate(self.problem, theta, jax.random.key(seed), self.budget,
-                             self._energies, hyper=self._hyper)  # fmt: skip
+        c = self.strengths(theta)
+        m, proxy = _evaluate_c(self.problem, c, jax.random.key(seed), n_samples=self.n_samples)
         return np.asarray(m), float(proxy)
 
     def result(self, state: TunerState, history=None, **info) -> TunedStrengths:
@@ -709,7 +751,11 @@ def tune(
 ) -> TunedStrengths:
     """Tune per-degree strengths for ``mesh`` and ``keys`` (see the module docstring).
 
-    ``budget``: the expected MRMS proxy (default: that of ``params``' strengths);
+    ``budget``: the realized MRMS proxy of the embedding for these keys
+    (:func:`realized_proxy`; default: that of ``params``' strengths, i.e. the
+    same distortion as the start). The optimizer trades the degrees against each
+    other with the expected proxy (smooth in c) at the matching level; the result
+    is then scaled on the tuned degrees to the realized budget (:func:`fit_budget`).
     ``worst``: weight of the worst case over the attacks (0: expected case only).
     Returns the strengths after the last step, with the history and the margins
     at the start and at the end (on the same draws) in ``info``. Reproducible: the
@@ -719,8 +765,12 @@ def tune(
     if problem is None:
         problem = build_problem(mesh, keys, params, attacks=attacks, granularity=granularity,
                                 include_high=include_high)  # fmt: skip
-    tuner = StrengthTuner(problem, adam(float(learning_rate)), budget=budget, worst=worst,
-                          n_samples=n_samples)  # fmt: skip
+    base = np.asarray(problem.base)
+    realized_base = realized_proxy(problem, base)
+    budget = realized_base if budget is None else float(budget)
+    expected_budget = expected_proxy(problem, base) * budget / realized_base
+    tuner = StrengthTuner(problem, adam(float(learning_rate)), budget=expected_budget,
+                          worst=worst, n_samples=n_samples)  # fmt: skip
     state = tuner.init(seed)
     m0, _ = tuner.evaluate(state.theta, seed=seed + 1)
     hist = {"objective": [], "expected_proxy": [], "margins": [], "strengths": []}
@@ -735,13 +785,23 @@ def tune(
         bar.set_postfix_str(f"objective {obj:.4f}")
         bar.update()
     bar.close()
-    # The start and the end on the same draws (for the record; the end is returned).
-    final_m, _ = tuner.evaluate(state.theta, seed=seed + 1)
+    # Meet the realized budget; the start and the end on the same draws.
+    c_end = np.asarray(tuner.strengths(state.theta))
+    idx = np.flatnonzero(_tuned_mask(problem))
+    c_fit = fit_budget(problem, c_end, budget, degrees=idx)
+    final_m, _ = _evaluate_c(problem, jnp.asarray(c_fit), jax.random.key(seed + 1),
+                             n_samples=tuner.n_samples)  # fmt: skip
     out = tuner.result(
         state,
         history=hist,
         start_margins=[float(v) for v in m0],
-        final_margins=[float(v) for v in final_m],
+        final_margins=[float(v) for v in np.asarray(final_m)],
         seed=seed,
+        realized_proxy=realized_proxy(problem, c_fit),
+        realized_proxy_start=realized_base,
     )
+    out = dataclasses.replace(
+        out, strengths_by_degree=tuple(float(v) for v in c_fit), budget=budget,
+        expected_proxy=expected_proxy(problem, c_fit),
+    )  # fmt: skip
     return dataclasses.replace(out, base_params=_params_dict(params))

@@ -69,9 +69,10 @@ def test_quantization_value_exact_gradient_identity(blob):
 def test_smoothing_gradients_forward_and_reverse(blob):
     v, f = blob
     op = ta.LinearSmoothing.taubin(f, len(v), 2)
-    check_grads(lambda x: op(x)[:50], (jnp.asarray(v),), order=1, modes=("fwd", "rev"))
+    draw = ta.noise_draw(len(v), 0)
+    check_grads(jax.jit(lambda x: op(x)[:50]), (jnp.asarray(v),), order=1, modes=("fwd", "rev"))
     check_grads(
-        lambda x: ta.uniform_noise(x, jnp.asarray(f), 0.5, ta.noise_draw(len(v), 0)),
+        jax.jit(lambda x: ta.uniform_noise(x, jnp.asarray(f), 0.5, draw)),
         (jnp.asarray(v),), order=1, modes=("fwd", "rev"),
     )  # fmt: skip
 

@@ -13,7 +13,7 @@ def test_cli_tune_writes_json(blob, tmp_path, capsys):
     save_mesh(Mesh(vertices=v, faces=f), src)
     out = tmp_path / "tuned.json"
     argv = ["tune", str(src), str(out), "--key", KEY, "--patches", "3", "--n-high", "8",
-            "--steps", "2", "--no-progress"]  # fmt: skip
+            "--steps", "2", "--attacks", "E_taubin_2", "--no-progress"]  # fmt: skip
     assert main(argv) == 0
     assert "tuned c_1..c_5" in capsys.readouterr().out
     tuned = TunedStrengths.load(out)

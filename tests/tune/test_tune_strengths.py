@@ -24,7 +24,7 @@ from jaxmark.tune.strengths import (
 PARAMS = Params(n_patches=3, n_high=8)  # the same as conftest.py's
 KEY = "tune test key"
 
-ATTACKS = ("B_noise_0.3", "E_taubin_2")
+ATTACKS = ("E_taubin_2",)  # one attack keeps the compile short (the CLI test uses it too)
 
 
 @pytest.fixture(scope="module")
@@ -106,8 +106,10 @@ def test_tune_returns_a_usable_result(problem, blob, tmp_path):
     info = tuned.info
     assert len(info["history"]["objective"]) == 10
     # On the same draws, the Taubin margin improves.
-    assert info["final_margins"][1] > info["start_margins"][1]
-    assert tuned.expected_proxy <= tuned.budget * (1 + 1e-9)
+    assert info["final_margins"][0] > info["start_margins"][0]
+    # Scaled to the realized budget: that of the uniform start.
+    assert tuned.budget == pytest.approx(info["realized_proxy_start"], rel=1e-12)
+    assert 0.85 * tuned.budget < info["realized_proxy"] <= tuned.budget * (1 + 1e-9)
     path = tuned.save(tmp_path / "tuned.json")
     back = TunedStrengths.load(path)
     assert back == tuned
