@@ -13,6 +13,14 @@ average before and after), the wall time, the tables, the measured seconds,
 and an estimate of a full run from them (``--plan-*``), on this machine's
 cores and on a cluster.
 
+Cost, measured on the shared 2-core machine at load average 8-10 (see
+``results/tables/smoke-fandisk`` and ``results/tables/timing-probe``): the
+default run (10 trials x 11 attacks, 10 wrong keys and 1000 batch sequences
+per trial, 10 embeddings at each of 3 strengths) is about 14 CPU hours, igea
+two thirds of it: some 7 h on the 2 cores at that load (less on an idle
+machine), about 15 min on 64 workers (a trial's critical path, the igea
+embedding then its slowest attack, is about 8 min).
+
 Interrupt it at any time and run the same command again: it resumes. The
 meshes come from ``../shared/meshes`` (``--shared``); when that folder is
 absent the script says so and exits 0. ``--scheduler HOST:PORT`` runs the
@@ -74,12 +82,13 @@ def code_version() -> dict:
     def git(*a):
         try:
             return subprocess.run(["git", *a], cwd=ROOT, capture_output=True, text=True,
-                                  timeout=30).stdout.strip()  # fmt: skip
+                                  timeout=30).stdout  # fmt: skip
         except (OSError, subprocess.SubprocessError):
             return ""
 
-    dirty = [ln[3:] for ln in git("status", "--porcelain", "--", "jaxmark").splitlines()]
-    return {"commit": git("rev-parse", "--short", "HEAD") or "unknown", "dirty": dirty}
+    status = git("status", "--porcelain", "--", "jaxmark").splitlines()
+    dirty = [ln.split(maxsplit=1)[1] for ln in status if ln.strip()]
+    return {"commit": git("rev-parse", "--short", "HEAD").strip() or "unknown", "dirty": dirty}
 
 
 def estimate(timings: dict, plan: dict, cores: int) -> list[str]:
@@ -149,6 +158,7 @@ def main(argv=None) -> int:
     ap.add_argument("--plan-wrong-keys", type=int, help="... wrong keys (default --wrong-keys)")
     ap.add_argument("--plan-attacks", type=int, default=11, help="... attacks (default 11)")
     ap.add_argument("--plan-mrms-trials", type=int, help="... embeddings per strength")
+    ap.add_argument("--plan-strengths", type=int, help="... strengths (default: --strengths)")
     ap.add_argument("--no-plots", action="store_true")
     args = ap.parse_args(argv)
 
@@ -196,15 +206,15 @@ def main(argv=None) -> int:
     wall = time.time() - t0
     load1 = os.getloadavg()
     timings = json.loads((out / "timings.json").read_text())
-    workers = args.workers or os.cpu_count() or 1
+    cores = os.cpu_count() or 1
     mt = args.mrms_trials if args.mrms_trials is not None else args.trials
     plan = {
         "trials": args.plan_trials or args.trials,
         "attacks": args.plan_attacks,
         "wrong_keys": args.plan_wrong_keys if args.plan_wrong_keys is not None else args.wrong_keys,
         "h0_sequences": args.h0_sequences,
-        "mrms_trials": args.plan_mrms_trials or mt,
-        "strengths": len(strengths),
+        "mrms_trials": args.plan_mrms_trials or args.plan_trials or mt,
+        "strengths": args.plan_strengths or len(strengths),
     }
     info_path = out / "machine.json"
     old = json.loads(info_path.read_text()) if info_path.exists() else {}
@@ -275,7 +285,7 @@ def main(argv=None) -> int:
         "",
         "## Estimated cost of a full run from these timings",
         "",
-        *estimate(timings, plan, workers),
+        *estimate(timings, plan, cores),
         "",
     ]
     (out / "README.md").write_text("\n".join(readme))
