@@ -51,6 +51,8 @@ class EmbedTrace(NamedTuple):
 def strengths(params) -> np.ndarray:
     """c_nm for every flat coefficient index ((N_H+1)^2,)."""
     n, _ = degrees_orders(params.n_high)
+    if params.strengths_by_degree is not None:
+        return np.asarray(params.strengths_by_degree, dtype=np.float64)[n]
     return np.where(n <= params.n_low, params.strength, params.c_high)
 
 

@@ -26,6 +26,8 @@ class Params:
         n_high: N_H, the highest analysed degree (eq. 41).
         strength: c_nm for every coefficient of the low set (eq. 42).
         strength_high: c_nm for the high set (None: same as ``strength``).
+        strengths_by_degree: c_n for each degree n = 0..N_H (overrides ``strength``
+            and ``strength_high``; what ``jaxmark.tune`` produces).
         t_min: embedding threshold (eq. 42), in units of the unit-radius mesh.
         alpha, eps: the reference oblate spheroid's semi-major axis and
             absolute eccentricity (eqs 1-4); b = sqrt(alpha^2 - eps^2).
@@ -57,6 +59,7 @@ class Params:
     n_high: int = 12
     strength: float = 0.01
     strength_high: float | None = None
+    strengths_by_degree: tuple[float, ...] | None = None
     t_min: float = 0.001
     alpha: float = 1.0
     eps: float = 0.2
@@ -87,6 +90,11 @@ class Params:
             bad("strength", "must lie in (0, 1)")
         if self.strength_high is not None and not 0.0 < self.strength_high < 1.0:
             bad("strength_high", "must lie in (0, 1)")
+        if self.strengths_by_degree is not None and (
+            len(self.strengths_by_degree) != self.n_high + 1
+            or not all(0.0 < c < 1.0 for c in self.strengths_by_degree)
+        ):
+            bad("strengths_by_degree", "needs n_high + 1 values in (0, 1), index = degree n")
         if not self.t_min > 0:
             bad("t_min", "must be > 0")
         if not (self.alpha > 0 and 0 < self.eps < self.alpha):
