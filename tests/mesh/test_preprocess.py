@@ -11,14 +11,6 @@ from jaxmark.mesh.procedural import bumpy_blob, bumpy_torus
 from jaxmark.mesh.smoothing import Smoother, SmoothingParams
 
 
-def _rotation(seed):
-    q, r = np.linalg.qr(np.random.default_rng(seed).normal(size=(3, 3)))
-    q = q * np.sign(np.diag(r))
-    if np.linalg.det(q) < 0:
-        q[:, 0] = -q[:, 0]
-    return q
-
-
 def test_fill_holes_closes_and_lifts_by_loop_means():
     v, f = bumpy_blob(3)
     far = int(np.argmin(v @ v[0]))
@@ -60,12 +52,12 @@ def test_smoothing_rejects_bad_params():
         SmoothingParams(method="median")
 
 
-def test_frame_is_invariant_to_similarity_transforms():
+def test_frame_is_invariant_to_similarity_transforms(random_rotation):
     v, f = bumpy_torus(48, 24)
     fr = normalization_frame(v, f)
     y0 = fr.apply(v)
     for seed in range(3):
-        r = _rotation(seed)
+        r = random_rotation(seed)
         s = 0.3 + 2 * seed
         w = s * v @ r.T + np.array([1.0, -2.0, 0.5]) * seed
         y = normalization_frame(w, f).apply(w)

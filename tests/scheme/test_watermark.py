@@ -11,14 +11,6 @@ PARAMS = Params(n_patches=3, n_high=8)
 KEY = "test key"
 
 
-def _rotation(seed):
-    q, r = np.linalg.qr(np.random.default_rng(seed).normal(size=(3, 3)))
-    q = q * np.sign(np.diag(r))
-    if np.linalg.det(q) < 0:
-        q[:, 0] = -q[:, 0]
-    return q
-
-
 @pytest.fixture(scope="module")
 def original():
     v, f = bumpy_blob(4)
@@ -60,10 +52,10 @@ def test_embedding_keeps_faces_order_and_unreferenced_vertices(original, marked)
     assert 0 < np.sqrt(np.mean(moved**2)) < 1e-3 * diag
 
 
-def test_detection_is_invariant_to_similarity(marked):
+def test_detection_is_invariant_to_similarity(marked, random_rotation):
     mesh = marked[0]
     d0 = detect(mesh, KEY, PARAMS).d_low
-    r = _rotation(7)
+    r = random_rotation(7)
     v = 3.7 * mesh.vertices @ r.T + np.array([10.0, -4.0, 2.0])
     d1 = detect(Mesh(vertices=v, faces=mesh.faces), KEY, PARAMS).d_low
     assert abs(d1 - d0) < 0.005

@@ -20,14 +20,6 @@ def diff(analysed):
     return DiffAnalysis.build(an, a)
 
 
-def _rotation(seed):
-    q, r = np.linalg.qr(np.random.default_rng(seed).normal(size=(3, 3)))
-    q = q * np.sign(np.diag(r))
-    if np.linalg.det(q) < 0:
-        q[:, 0] = -q[:, 0]
-    return q
-
-
 def test_smoother_and_frame_match_numpy(blob, analysed):
     v, _ = blob
     an, a, _ = analysed
@@ -42,7 +34,7 @@ def test_smoother_and_frame_match_numpy(blob, analysed):
     assert float(got.scale) == pytest.approx(ref.scale, rel=1e-13)
 
 
-def test_coefficients_match_the_analysis(blob, analysed, diff):
+def test_coefficients_match_the_analysis(blob, analysed, diff, random_rotation):
     v, _ = blob
     an, a, _ = analysed
     coeffs = jax.jit(lambda d, x: d.coeffs(x))
@@ -50,7 +42,7 @@ def test_coefficients_match_the_analysis(blob, analysed, diff):
     frozen = DiffAnalysis.build(an, a, frame="frozen")
     np.testing.assert_allclose(np.asarray(coeffs(frozen, jnp.asarray(v))), a.coeffs, atol=1e-14)
     # A similarity transform moves the frame with the mesh: the coefficients stay.
-    moved = 1.7 * v @ _rotation(3).T + np.array([0.3, -2.0, 1.0])
+    moved = 1.7 * v @ random_rotation(3).T + np.array([0.3, -2.0, 1.0])
     np.testing.assert_allclose(np.asarray(coeffs(diff, jnp.asarray(moved))), a.coeffs, atol=1e-12)
 
 
