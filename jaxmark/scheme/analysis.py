@@ -59,6 +59,9 @@ class Analysis(NamedTuple):
     smoothed: np.ndarray
 
 
+PATCH_SCALES = (1.0, 0.85, 0.7)
+
+
 class Prepared(NamedTuple):
     """The key-independent part of an analysis (see :meth:`Analyzer.prepare`)."""
 
@@ -125,6 +128,38 @@ class Analyzer:
             jacobi=(lam, phi, u),
         )
 
+    def _place(self, pr, cand, unit):
+        """Try the candidates in order; (candidate ids, charts) of the accepted ones."""
+        p = self.params
+        y = pr.smoothed
+        ids, charts = [], []
+        for j in range(p.n_candidates):
+            hit = pr.rays.first_hit(cand.directions[j])
+            if hit is None:
+                continue
+            face, bary, _ = hit
+            centre = bary @ y[self.fill.faces[face]]
+            r = cand.radii[j] * unit
+            if any(
+                np.linalg.norm(centre - c.centre) < p.min_centre_separation * (r + c.radius)
+                for c in charts
+            ):
+                continue
+            ref_point = self._reference_point(pr, cand.directions[j], cand.references[j], centre, r)
+            if ref_point is None:
+                continue
+            chart = build_chart(
+                y, self.fill.faces, pr.normals, pr.areas, pr.geodesics, face, bary, r,
+                ref_point, p.fold_ratio,
+            )  # fmt: skip
+            if chart is None:
+                continue
+            ids.append(j)
+            charts.append(chart)
+            if len(charts) == p.n_patches:
+                break
+        return ids, charts
+
     def _reference_point(self, pr, direction, reference, centre, radius):
         """The key's zero-angle point: the first hit of the centre's ray tilted toward
         ``reference`` by about radius / 2 along the surface; None on a miss."""
@@ -155,32 +190,17 @@ class Analyzer:
         cand = draw_candidates(streams, p.n_candidates, p.radius_min, p.radius_max)
         # L_M in units of the radius of K equal discs covering the smoothed surface.
         unit = np.sqrt(pr.areas.sum() / (np.pi * p.n_patches))
-        ids, charts = [], []
-        for j in range(p.n_candidates):
-            hit = pr.rays.first_hit(cand.directions[j])
-            if hit is None:
-                continue
-            face, bary, _ = hit
-            centre = bary @ y[self.fill.faces[face]]
-            r = cand.radii[j] * unit
-            if any(
-                np.linalg.norm(centre - c.centre) < p.min_centre_separation * (r + c.radius)
-                for c in charts
-            ):
-                continue
-            ref_point = self._reference_point(pr, cand.directions[j], cand.references[j], centre, r)
-            if ref_point is None:
-                continue
-            chart = build_chart(
-                y, self.fill.faces, pr.normals, pr.areas, pr.geodesics, face, bary, r,
-                ref_point, p.fold_ratio,
-            )  # fmt: skip
-            if chart is None:
-                continue
-            ids.append(j)
-            charts.append(chart)
+        # Where K patches do not fit (thin shapes: the horse), the same candidates are
+        # tried again with all radii scaled down; embedding and detection follow the
+        # same sequence, and detection falls back to the first scale's partial layout.
+        first = None
+        for scale in PATCH_SCALES:
+            ids, charts = self._place(pr, cand, unit * scale)
             if len(charts) == p.n_patches:
                 break
+            first = first or (ids, charts)
+        else:
+            ids, charts = first
         if len(charts) < (p.n_patches if require_all else 1):
             raise PatchError(
                 f"only {len(charts)} of {p.n_patches} patches could be placed on this mesh"
