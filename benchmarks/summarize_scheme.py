@@ -18,7 +18,7 @@ def main(path: str) -> None:
     m = d["machine"]
     print("# Embedding and blind detection on the shared meshes\n")
     print(f"Machine: {m['nproc']} cores, {m['platform']}, Python {m['python']}, jax {m['jax']}. ")
-    print("Other jobs kept the load average at 7-10 during the run: times are inflated.\n")
+    print(d.get("note", "") + "\n")
     print("Default `Params()` (K = 7, N_L = 5, N_H = 12, c = 0.01, t_min = 0.001).\n")
     print("| mesh | vertices | keys | D_L min / median | D_H min | max abs(D_L after similarity - D_L) "
           "| log10 Pfa_L | iterations | MRMS median (max) | paper MRMS | embed s cold / warm median "
@@ -41,6 +41,10 @@ def main(path: str) -> None:
             f"| {min(it)}-{max(it)} | {np.median(mr):.2e} ({mr.max():.2e}) | {PAPER_MRMS[name]:.1e} "
             f"| {emb[0]:.1f} / {warm} | {np.median(det):.2f} |"
         )
+    print("")
+    for name, r in d["meshes"].items():
+        if "code" in r:
+            print(f"- {name}: {r['code']}")
     print("\n## Irreducible work (same run, seconds)\n")
     print(
         "| mesh | load | analyzer build | smoothing | heat precompute | K heat solves | bit-identical |"
