@@ -33,8 +33,25 @@ Known limitation of the U(0, 1) model (measured, see :func:`h0_v_moments`):
 the cell [d^{j-1}, d^j) is NOT symmetric about q^j (the part below q^j is
 (1 - c)/(1 + c) times the part above), so under H0 E[v] = 1/2 + c/2 + O(c^2)
 and Var[v] = 1/12 - O(c): for c = 0.01 the H0 mean of D is about 0.505, not
-0.5. The functions follow the paper (mean 1/2, variance 1/12) by default;
-``mean`` arguments let callers use the corrected value.
+0.5. The Gaussian functions follow the paper (mean 1/2, variance 1/12) by
+default; ``mean`` arguments let callers use the corrected value.
+
+The CLT itself is the larger error in the tail: D is a weighted mean of
+bounded variables, a few weights dominate, and its tail is much lighter than
+the Gaussian one (measured on a real mesh: 0.00046 of 1e5 random watermarks
+above the Gaussian threshold for Pfa 1e-3; at D = 0.999 with 100 weights the
+Gaussian is off by hundreds of orders of magnitude). :func:`detection_ratio`
+therefore states Pfa by default with :func:`log_tail_saddlepoint`: the v_i
+independent with x uniform in its cell, i.e. v with density 1/(1+a) on
+(0, 1-a] and 2/(1+a) on (1-a, 1], a = (1-c)/(1+c) (c per coefficient), whose
+cumulant generating function is elementary, and the Lugannani-Rice
+saddlepoint formula for the weighted sum, evaluated in log space. With 20 and
+80 weights spread over two decades it is within 2.5% of Monte Carlo (2e6
+draws) at 1e-1 .. 1e-4, where the Gaussian (exact mean and variance) states
++24% .. +340% at 1e-3 and +60% .. 17x at 1e-4, and within 1% of importance
+sampling down to 1e-100; near D = 1, where the exact tail is a simplex volume,
+it is within ~1/(12 n) relative (0.1% at 1e-258 with n = 100).
+:func:`threshold_for_pfa_saddlepoint` inverts it.
 
 Empty S_F (no coefficient of the band reaches t_min): D = nan, sigma = nan,
 Pfa = 1 (log10 Pfa = 0) and the count is 0. There is nothing to test, so the
@@ -81,6 +98,8 @@ __all__ = [
     "log10_false_alarm_probability",
     "threshold_for_pfa",
     "threshold_for_log10_pfa",
+    "log_tail_saddlepoint",
+    "threshold_for_pfa_saddlepoint",
     "h0_v_moments",
     "gaussian_eer",
     "gaussian_eer_threshold",
@@ -97,10 +116,13 @@ class DetectionStats(NamedTuple):
     """Result of :func:`detection_ratio` (all float64 / int64 scalars, a pytree).
 
     d_low, d_high: D_L, D_H (eq. 59), nan for an empty S_F.
-    pfa_low, pfa_high: P(D >= d | H0), Gaussian model (may underflow to 0).
+    pfa_low, pfa_high: P(D >= d | H0) given the weights (may underflow to 0), by the
+      saddlepoint model (default) or the Gaussian one (``pfa_model`` of
+      :func:`detection_ratio`).
     log10_pfa_low, log10_pfa_high: log10 of the same, exact far in the tail.
     n_low_used, n_high_used: |S_L|, |S_H| (eq. 62).
-    sigma_low, sigma_high: H0 standard deviation of D_F given the weights.
+    sigma_low, sigma_high: H0 standard deviation of D_F given the weights, the
+      paper's v ~ U(0, 1) model (variance 1/12).
     """
 
     d_low: jax.Array
@@ -201,17 +223,23 @@ def quantization_residuals(coeffs, w, c, t_min):
     return qu, z, v, in_lattice
 
 
-def detection_sigma(weights, mask=None):
+def detection_sigma(weights, mask=None, c=None):
     """H0 standard deviation of D_F: sqrt(sum w^2 / 12) / sum w over ``mask`` (App. C).
 
     ``weights`` = |u'| of any shape, reduced over all axes; nan if the mask is empty.
+    With ``c`` (strengths, scalar or broadcastable) the exact variance of the
+    in-cell model is used instead of 1/12: sqrt(sum w^2 Var v(c)) / sum w,
+    Var v from :func:`h0_v_moments` (0.08174 for c = 0.01).
     """
     a = jnp.abs(_f64(weights))
     if mask is not None:
         a = jnp.where(mask, a, 0.0)
     s1 = jnp.sum(a)
-    s2 = jnp.sum(a * a)
-    return jnp.where(s1 > 0, jnp.sqrt(s2 / 12.0) / jnp.where(s1 > 0, s1, 1.0), jnp.nan)
+    if c is None:
+        s2 = jnp.sum(a * a) / 12.0
+    else:
+        s2 = jnp.sum(a * a * jnp.broadcast_to(h0_v_moments(c)[1], a.shape))
+    return jnp.where(s1 > 0, jnp.sqrt(s2) / jnp.where(s1 > 0, s1, 1.0), jnp.nan)
 
 
 # (-1)^k (2k-1)!! for k = 0..12: the asymptotic series of the Mills ratio.
@@ -254,7 +282,370 @@ def log10_false_alarm_probability(d, sigma, mean=0.5):
     return _log_pfa(d, sigma, mean) / _LN10
 
 
-def _band_stats(a, ratio, sel, mean):
+# ---------------------------------------------------------------------------
+# Saddlepoint H0 tail (exact CGF of the in-cell v model, Lugannani-Rice)
+# ---------------------------------------------------------------------------
+
+_SP_ORDER = 22  # highest power of the series of K(s) - s m about s = 0
+_SP_SWITCH = 2.0  # |s| <= this: the series; beyond: the closed forms
+_SP_NEWTON = 24  # safeguarded Newton steps for t(d) (10 suffice in all cases tried)
+_SP_BISECT = 110  # bisection steps on asinh(t) for a threshold
+_SP_WINDOW = 1e-5  # |z| below this: Edgeworth (normal + skewness, kurtosis) at the mean
+_SP_TMAX = 2.0**55  # |t| / n_used never beyond: 1 - d and d below 2^-55 are not floats near 1
+_HALF_LOG_2PI = 0.5 * math.log(2.0 * math.pi)
+
+
+def _v_constants(c):
+    """Per entry: a, b = 1 - a, ln(1 + a), m = E v and the series coefficients mu_k / k!.
+
+    v has density 1/(1+a) on (0, b] and 2/(1+a) on (b, 1] (see
+    :func:`h0_v_moments`), so E (v - m)^k = [2 (1-m)^(k+1) - (b-m)^(k+1)
+    - (-m)^(k+1)] / ((k+1)(1+a)) and m = (2 - b^2) / (2 (2 - b)). Returns the
+    coefficients stacked on a last axis of length ``_SP_ORDER - 1`` (k = 2..22).
+    """
+    c = _f64(c)
+    a = (1.0 - c) / (1.0 + c)
+    b = 2.0 * c / (1.0 + c)
+    l1a = math.log(2.0) - jnp.log1p(c)  # ln(1 + a) = ln(2 / (1 + c))
+    m = (2.0 - b * b) / (2.0 * (2.0 - b))
+    coefs = []
+    for k in range(2, _SP_ORDER + 1):
+        num = 2.0 * (1.0 - m) ** (k + 1) - (b - m) ** (k + 1) - (-m) ** (k + 1)
+        coefs.append(num / ((1.0 + a) * float(math.factorial(k + 1))))
+    return a, b, l1a, m, jnp.stack(coefs, axis=-1)
+
+
+def _cgf_terms(s, a, b, l1a, m, coef):
+    """The CGF K(s) = ln E e^{s v} of one v, in pieces that keep their precision.
+
+    Returns (ref, kc, dk, k2): K(s) = kc + s ref, K'(s) = dk + ref, K''(s) = k2,
+    with ref = m for |s| <= 2 (series of ln E e^{s(v-m)} = ln(1 + sum_k mu_k s^k / k!),
+    22 terms, remainder below 1e-19), ref = 1 for s > 2 and ref = 0 for s < -2.
+    Closed form: E e^{s v} = [2 (e^s - 1) - (e^{sb} - 1)] / (s (1 + a)), i.e.
+    K(s) = s + ln(2 - e^{-sa} - e^{-s}) - ln s - ln(1+a) (s > 0) and
+    K(s) = ln(1 - 2 e^{s} + e^{sb}) - ln(-s) - ln(1+a) (s < 0), both free of
+    overflow and cancellation for |s| >= 2.
+    """
+    # series, |s| <= 2: p, p', p''/2 of sum_{k>=2} coef_k s^k by Horner
+    ss = jnp.clip(s, -_SP_SWITCH, _SP_SWITCH)
+    p = jnp.broadcast_to(coef[..., -1], ss.shape)
+    dp = jnp.zeros_like(ss)
+    hp = jnp.zeros_like(ss)
+    for k in range(_SP_ORDER - 1, -1, -1):
+        hp = hp * ss + dp
+        dp = dp * ss + p
+        p = p * ss + (coef[..., k - 2] if k >= 2 else 0.0)
+    kc_s = jnp.log1p(p)
+    dk_s = dp / (1.0 + p)
+    k2_s = 2.0 * hp / (1.0 + p) - dk_s * dk_s
+    # s > 2
+    sp = jnp.where(s > _SP_SWITCH, s, 2.0 * _SP_SWITCH)
+    ea, e1 = jnp.exp(-sp * a), jnp.exp(-sp)
+    g = 2.0 - ea - e1
+    g1 = (a * ea + e1) / g
+    g2 = -(a * a * ea + e1) / g
+    kc_p = jnp.log(g) - jnp.log(sp) - l1a
+    dk_p = g1 - 1.0 / sp
+    k2_p = g2 - g1 * g1 + 1.0 / (sp * sp)
+    # s < -2
+    sn = jnp.where(s < -_SP_SWITCH, s, -2.0 * _SP_SWITCH)
+    e1, eb = jnp.exp(sn), jnp.exp(sn * b)
+    h = 1.0 - 2.0 * e1 + eb
+    h1 = (b * eb - 2.0 * e1) / h
+    h2 = (b * b * eb - 2.0 * e1) / h
+    kc_n = jnp.log(h) - jnp.log(-sn) - l1a
+    dk_n = h1 - 1.0 / sn
+    k2_n = h2 - h1 * h1 + 1.0 / (sn * sn)
+
+    pos, neg = s > _SP_SWITCH, s < -_SP_SWITCH
+
+    def pick(vp, vn, vs):
+        return jnp.where(pos, vp, jnp.where(neg, vn, vs))
+
+    ref = pick(1.0, 0.0, m)
+    return ref, pick(kc_p, kc_n, kc_s), pick(dk_p, dk_n, dk_s), pick(k2_p, k2_n, k2_s)
+
+
+class _SPModel(NamedTuple):
+    """Normalised weights w (sum 1) and per-entry constants, flat (n,); H0 cumulants of D."""
+
+    w: jax.Array
+    a: jax.Array
+    b: jax.Array
+    l1a: jax.Array
+    m: jax.Array
+    coef: jax.Array
+    n_used: jax.Array  # entries with w > 0, float
+    mean: jax.Array  # E D
+    var: jax.Array  # Var D
+    k3: jax.Array  # third cumulant of D
+    k4: jax.Array  # fourth cumulant of D
+
+
+def _sp_model(a, mask, c):
+    a = jnp.abs(_f64(a))
+    c = _f64(c)
+    mask = jnp.ones(a.shape, bool) if mask is None else jnp.asarray(mask, bool)
+    shape = jnp.broadcast_shapes(a.shape, c.shape, mask.shape)
+    a = jnp.broadcast_to(a, shape).reshape(-1)
+    c = jnp.broadcast_to(c, shape).reshape(-1)
+    mask = jnp.broadcast_to(mask, shape).reshape(-1)
+    used = mask & (a > 0) & jnp.isfinite(a)
+    a = jnp.where(used, a, 0.0)
+    total = jnp.sum(a)
+    w = a / jnp.where(total > 0, total, 1.0)
+    # not masked: the constants then do not depend on the mask (no copy per
+    # watermark under vmap); entries with w = 0 contribute exact zeros
+    c = jnp.where((c > 0) & (c < 1), c, 0.5)
+    av, bv, l1a, m, coef = _v_constants(c)
+    mu2, mu3, mu4 = 2.0 * coef[:, 0], 6.0 * coef[:, 1], 24.0 * coef[:, 2]
+    return _SPModel(
+        w, av, bv, l1a, m, coef,
+        n_used=jnp.sum(used).astype(jnp.float64),
+        mean=jnp.sum(w * m),
+        var=jnp.sum(w * w * mu2),
+        k3=jnp.sum(w**3 * mu3),
+        k4=jnp.sum(w**4 * (mu4 - 3.0 * mu2 * mu2)),
+    )  # fmt: skip
+
+
+def _sp_sums(t, mod: _SPModel):
+    """At saddlepoint parameters t (any shape): K'_D, 1 - K'_D, K''_D, t K'_D - K_D, K'_D - E D.
+
+    D = sum w v, K_D(t) = sum K(t w); every sum is of terms that keep their
+    relative precision (no large cancelling terms, whatever t).
+    """
+    t = _f64(t)[..., None]
+    s = t * mod.w
+    ref, kc, dk, k2 = _cgf_terms(s, mod.a, mod.b, mod.l1a, mod.m, mod.coef)
+    w = mod.w
+    kp = jnp.sum(w * (ref + dk), axis=-1)
+    om = jnp.sum(w * ((1.0 - ref) - dk), axis=-1)
+    kpp = jnp.sum(w * w * k2, axis=-1)
+    legendre = jnp.sum(s * dk - kc, axis=-1)  # sum of s K'(s) - K(s) >= 0, term by term
+    dev = jnp.sum(w * ((ref - mod.m) + dk), axis=-1)
+    return kp, om, kpp, jnp.maximum(legendre, 0.0), dev
+
+
+def _log1mexp(y):
+    """ln(1 - e^y) for y <= 0."""
+    return jnp.where(y > -math.log(2.0), jnp.log(-jnp.expm1(y)), jnp.log1p(-jnp.exp(y)))
+
+
+def _log_lugannani_rice(r, u):
+    """ln[Phi(-r) + phi(r) (1/u - 1/r)] for r, u > 0, written as ln phi(r) + ln S with
+    S = R(r) - 1/r + 1/u (R the Mills ratio; for r >= 19 R - 1/r is its series), so the
+    near-cancellation of Phi(-r) and phi(r)/r never happens. Where S <= 0 (not met for
+    this model) Barndorff-Nielsen's r* = r + ln(u/r)/r, ln Phi(-r*), is used instead."""
+    r_safe = jnp.where(r > 0, r, 1.0)
+    u_safe = jnp.where(u > 0, u, 1.0)
+    log_phi = -0.5 * r_safe * r_safe - _HALF_LOG_2PI
+    rm = jnp.minimum(r_safe, 19.0)
+    mills = jnp.exp(log_ndtr(-rm) + 0.5 * rm * rm + _HALF_LOG_2PI)
+    inv = 1.0 / (r_safe * r_safe)
+    q = jnp.zeros_like(r_safe)
+    for coef in reversed(_MILLS[1:]):
+        q = q * inv + coef
+    q = q * inv / r_safe  # R(r) - 1/r for r >= 19
+    diff = (r_safe - u_safe) / (r_safe * u_safe)  # 1/u - 1/r
+    big = r_safe >= 19.0
+    s = jnp.where(big, 1.0 / u_safe + q, mills + diff)
+    ok = (s > 0) & jnp.isfinite(s)
+    lr = log_phi + jnp.log(jnp.where(ok, s, 1.0))
+    rstar = r_safe + jnp.log(u_safe / r_safe) / r_safe
+    return jnp.where(ok, lr, log_ndtr(-rstar))
+
+
+def _sp_log_tail_at(t, mod: _SPModel):
+    """ln P(D >= K'_D(t)) by Lugannani-Rice, from the saddlepoint t alone.
+
+    r = sign(t) sqrt(2 (t K' - K)), u = t sqrt(K''); both from the same t, so the
+    value is that of d = K'_D(t) to full precision even near the mean, where
+    1/u - 1/r -> -lambda_3 / 6 is a difference of two large terms. For
+    |z| = |K'_D(t) - E D| / sd(D) < 1e-5 the Edgeworth expansion
+    Phi(-z) + phi(z) [lambda_3 He_2(z) / 6 + lambda_4 He_3(z) / 24 + lambda_3^2 He_5(z) / 72]
+    (the normal approximation with the exact variance, corrected by the exact
+    skewness and kurtosis; Lugannani-Rice agrees with it to O(n^-3/2) there,
+    so the switch is continuous to ~1e-10) is used instead.
+    Returns (ln P, K'_D(t)).
+    """
+    kp, _, kpp, legendre, dev = _sp_sums(t, mod)
+    t = _f64(t)
+    rr = jnp.sqrt(2.0 * legendre)
+    uu = jnp.abs(t) * jnp.sqrt(kpp)
+    lr = _log_lugannani_rice(rr, uu)
+    lnp = jnp.where(t > 0, lr, _log1mexp(lr))
+    sd = jnp.sqrt(mod.var)
+    z = dev / sd
+    lam3 = mod.k3 / (sd * mod.var)
+    lam4 = mod.k4 / (mod.var * mod.var)
+    zc = jnp.clip(z, -_SP_WINDOW, _SP_WINDOW)
+    z2 = zc * zc
+    corr = (
+        lam3 / 6.0 * (z2 - 1.0)
+        + lam4 / 24.0 * zc * (z2 - 3.0)
+        + lam3 * lam3 / 72.0 * zc * ((z2 - 10.0) * z2 + 15.0)
+    )
+    phi = math.exp(-_HALF_LOG_2PI) * (1.0 - 0.5 * z2)  # phi(z) to 1e-21 for |z| < 1e-5
+    edge = 0.5 - phi * zc * (1.0 + z2 / 3.0) + phi * corr  # Phi(-z) = 1/2 - int_0^z phi
+    lnp = jnp.where(jnp.abs(z) < _SP_WINDOW, jnp.log(edge), lnp)
+    return lnp, kp
+
+
+def _sp_solve(d, mod: _SPModel):
+    """The saddlepoint t with K'_D(t) = d, for 0 < d < 1, by safeguarded Newton.
+
+    Above the mean the root of ln(1 - K'_D(t)) = ln(1 - d) is sought in
+    [0, 2n/(1-d)] (K'(s) > 1 - 1/s for s > 0, so K'_D(t) > 1 - n/t), below it
+    that of ln K'_D(t) = ln d in [-6n/d, 0] (K'(s) < 3/|s| for s < 0): in the
+    tails 1 - K'_D ~ n/t and K'_D ~ n/|t|, so Newton on these logarithms is
+    nearly linear from the centre to d = 1 - 2^-53. The start is the normal
+    guess (d - E D) / Var D; a Newton step longer than |t| is taken in ln|t|
+    instead (the scale is wrong: t grows by e^(step/t), not by step), and a
+    step that leaves the bracket is replaced by the midpoint in asinh(t)
+    (bisection in log scale for large |t|); the bracket shrinks at every
+    step. Fixed step count (24; 10 sufficed everywhere in tests from d = 1e-15
+    to 1 - 2^-53, n = 1 .. 3000, weights over up to 4 decades, c per entry).
+    """
+    n = jnp.maximum(mod.n_used, 1.0)
+    upper = d >= mod.mean
+    # twice the bounds, so that a root next to n/(1-d) (one dominant weight) is inside
+    lo = jnp.where(upper, 0.0, -6.0 * n * jnp.minimum(1.0 / d, _SP_TMAX))
+    hi = jnp.where(upper, 2.0 * n * jnp.minimum(1.0 / (1.0 - d), _SP_TMAX), 0.0)
+    t0 = jnp.clip((d - mod.mean) / mod.var, lo, hi)
+    log_d, log_1md = jnp.log(d), jnp.log1p(-d)
+
+    def body(_, carry):
+        t, lo, hi = carry
+        kp, om, kpp, _, _ = _sp_sums(t, mod)
+        g = jnp.where(upper, log_1md - jnp.log(om), jnp.log(kp) - log_d)  # increasing in t
+        dg = kpp / jnp.where(upper, om, kp)
+        lo = jnp.where(g <= 0, t, lo)
+        hi = jnp.where(g >= 0, t, hi)  # g = 0: lo = hi = t, stays there
+        step = -g / dg
+        lin = t + step
+        logn = t * jnp.exp(jnp.clip(step / jnp.where(t == 0, 1.0, t), -60.0, 60.0))
+        # |step| > |t|: the scale is wrong, take the Newton step in ln|t| instead
+        tn = jnp.where(jnp.abs(step) > jnp.abs(t), logn, lin)
+        mid = jnp.sinh(0.5 * (jnp.arcsinh(lo) + jnp.arcsinh(hi)))
+        inside = (tn > lo) & (tn < hi) & jnp.isfinite(tn)
+        return jnp.where(inside, tn, mid), lo, hi
+
+    t, _, _ = jax.lax.fori_loop(0, _SP_NEWTON, body, (t0, lo, hi))
+    return t
+
+
+@jax.jit
+def log_tail_saddlepoint(d, a, mask, c):
+    """ln P(sum a_i v_i >= d sum a_i | H0), saddlepoint (Lugannani-Rice) approximation.
+
+    The v_i are independent with the in-cell H0 model of :func:`h0_v_moments`
+    (x uniform in its cell): v has density 1/(1+a) on (0, 1-a] and 2/(1+a) on
+    (1-a, 1], a = (1 - c_i)/(1 + c_i), cumulant generating function exactly
+    K(s) = ln([2 (e^s - 1) - (e^{s(1-a)} - 1)] / (s (1 + a))). With D the
+    weighted mean of the v and t the root of K'_D(t) = d (:func:`_sp_solve`),
+    r = sign(t) sqrt(2 (t d - K_D(t))), u = t sqrt(K''_D(t)):
+
+        P(D >= d) ~ 1 - Phi(r) + phi(r) (1/u - 1/r)      (Lugannani and Rice 1980)
+
+    evaluated in log space throughout (below the mean as ln(1 - P(D < d))), so
+    tails like 1e-300 and 1e-5000 come out with full relative precision in the
+    log. Unlike the normal approximation it follows the lighter-than-Gaussian
+    tail of a weighted sum of bounded variables. Its relative error in P,
+    measured (tests): at most 10.5% for a single weight, 6% for two equal ones,
+    2.5% for 20 weights spread over two decades and 1% for 80 (from 1e-1 down
+    to 1e-100), ~1/(12 n) in the far tail near d = 1.
+
+    Args:
+      d: thresholds, any shape (the result has this shape).
+      a: weights |u'| > 0, any shape; reduced over all axes (entries with
+        a = 0, non-finite a, or mask False are left out).
+      mask: boolean, broadcastable with ``a`` (S_F), or None for all.
+      c: strengths in (0, 1), scalar or broadcastable with ``a`` (per entry).
+
+    Returns:
+      float64 of d's shape: 0 for d <= 0 (P = 1), -inf for d >= 1 (P = 0:
+      D <= 1 and P(D = 1) = 0), 0 if no entry is used (the empty-band
+      convention of :func:`detection_ratio`), nan for nan d.
+    """
+    mod = _sp_model(a, mask, c)
+    d = _f64(d)
+    inner = (d > 0) & (d < 1)
+    dd = jnp.where(inner, d, 0.5)
+    t = _sp_solve(dd, mod)
+    lnp, _ = _sp_log_tail_at(t, mod)
+    out = jnp.where(d >= 1.0, -jnp.inf, jnp.where(d <= 0.0, 0.0, lnp))
+    out = jnp.where(jnp.isnan(d), jnp.nan, out)
+    return jnp.where(mod.n_used > 0, out, jnp.where(jnp.isnan(d), jnp.nan, 0.0))
+
+
+def threshold_for_pfa_saddlepoint(pfa_or_log10, a, mask, c, *, log10=None):
+    """The threshold T with P(D >= T | H0) = pfa under :func:`log_tail_saddlepoint`.
+
+    ``pfa_or_log10``: any shape; with ``log10=None`` a value in (0, 1] is a
+    probability and a value <= 0 its log10 (the two readings agree at Pfa = 1),
+    so 1e-3 and -3.0 ask for the same threshold and -400 is a Pfa of 1e-400;
+    ``log10=True`` / ``False`` forces one reading. ``a``, ``mask``, ``c`` as in
+    :func:`log_tail_saddlepoint` (the weights |u'| over S_F, the strengths).
+
+    Bisection on the saddlepoint parameter t (110 steps on asinh t, that is on
+    log t in the tails): Lugannani-Rice is evaluated from t alone and
+    d = K'_D(t) increases with t, so this is bisection on d with one CGF pass
+    per step and no inner root finding. Returns T = K'_D(t) in [0, 1], the
+    float at or just above the exact threshold, so that
+    ``log_tail_saddlepoint(T) <= ln pfa`` (near D = 1 the floats are 1.1e-16
+    apart and, with n weights, one step changes ln Pfa by about n ulp / (1 - T)).
+    0 for Pfa >= 1, 1.0 where the target lies beyond the largest float below 1
+    (only D = 1 itself passes; its Pfa is 0), nan if no entry is used.
+    """
+    x = _f64(pfa_or_log10)
+    if log10 is None:
+        target = jnp.where(x > 0, jnp.log(jnp.where(x > 0, x, 1.0)), x * _LN10)
+    elif log10:
+        target = x * _LN10
+    else:
+        target = jnp.log(x)
+    return _threshold_saddlepoint(target, a, mask, c)
+
+
+@jax.jit
+def _threshold_saddlepoint(target, a, mask, c):
+    """:func:`threshold_for_pfa_saddlepoint` for a target ln Pfa."""
+    mod = _sp_model(a, mask, c)
+    n = jnp.maximum(mod.n_used, 1.0)
+    lo = jnp.full(target.shape, -jnp.arcsinh(3.0 * n * _SP_TMAX))
+    hi = jnp.full(target.shape, jnp.arcsinh(n * _SP_TMAX))
+    reachable = _sp_log_tail_at(jnp.sinh(hi), mod)[0] < target
+
+    def body(_, carry):
+        lo, hi = carry
+        mid = 0.5 * (lo + hi)
+        above = _sp_log_tail_at(jnp.sinh(mid), mod)[0] > target  # P too large: raise t
+        return jnp.where(above, mid, lo), jnp.where(above, hi, mid)
+
+    lo, hi = jax.lax.fori_loop(0, _SP_BISECT, body, (lo, hi))
+    t = jnp.sinh(hi)
+    kp, om, _, _, _ = _sp_sums(t, mod)
+    thr = jnp.clip(jnp.where(t > 0, 1.0 - om, kp), 0.0, 1.0)  # 1 - om: no n eps from sum w
+
+    # rounded to a float, T may fall an ulp short of K'_D(t): step up while
+    # P(D >= T) > pfa, so that the returned T never states a larger Pfa
+    def fix(_, thr):
+        inner = (thr > 0) & (thr < 1)
+        lp = _sp_log_tail_at(_sp_solve(jnp.where(inner, thr, 0.5), mod), mod)[0]
+        return jnp.where(inner & (lp > target), jnp.nextafter(thr, 2.0), thr)
+
+    thr = jax.lax.fori_loop(0, 2, fix, thr)
+    thr = jnp.where(reachable, thr, 1.0)
+    thr = jnp.where(target >= 0, 0.0, thr)
+    return jnp.where(mod.n_used > 0, thr, jnp.nan)
+
+
+_PFA_MODELS = ("saddlepoint", "gaussian")
+
+
+def _band_stats(a, ratio, sel, c, mean, pfa_model):
+    """One band, entries already restricted to the band: (K, n_band) arrays."""
     count = jnp.sum(sel).astype(jnp.int64)
     s1 = jnp.sum(jnp.where(sel, a, 0.0))
     s_num = jnp.sum(jnp.where(sel, a * ratio, 0.0))
@@ -263,24 +654,37 @@ def _band_stats(a, ratio, sel, mean):
     safe = jnp.where(ok, s1, 1.0)
     d = jnp.where(ok, 1.0 - s_num / safe, jnp.nan)
     sigma = jnp.where(ok, jnp.sqrt(s2 / 12.0) / safe, jnp.nan)
-    log_pfa = jnp.where(ok, _log_pfa(jnp.where(ok, d, 1.0), jnp.where(ok, sigma, 1.0), mean), 0.0)
+    dd = jnp.where(ok, d, 1.0)
+    if pfa_model == "gaussian":
+        log_pfa = _log_pfa(dd, jnp.where(ok, sigma, 1.0), mean)
+    else:
+        log_pfa = log_tail_saddlepoint(dd, a, sel, c)
+    log_pfa = jnp.where(ok, log_pfa, 0.0)
     return d, jnp.exp(log_pfa), log_pfa / _LN10, count, sigma
 
 
-@functools.partial(jax.jit, static_argnames=("n_low", "n_high"))
-def _detection_ratio(coeffs, w, c, t_min, mean, *, n_low, n_high):
+@functools.partial(jax.jit, static_argnames=("n_low", "n_high", "pfa_model"))
+def _detection_ratio(coeffs, w, c, t_min, mean, *, n_low, n_high, pfa_model):
     n_max = _n_max_from(coeffs.shape[-1])
     low, high = band_masks(n_max, n_low, n_high)
     ratio, _, _, in_lattice = _residual_ratio(coeffs, w, c, t_min)
     a = jnp.abs(_f64(coeffs))
     ratio = jnp.broadcast_to(ratio, a.shape)
     in_lattice = jnp.broadcast_to(in_lattice, a.shape)
-    dl, pl, lpl, nl, sl = _band_stats(a, ratio, in_lattice & low, mean)
-    dh, ph, lph, nh, sh = _band_stats(a, ratio, in_lattice & high, mean)
+    cb = jnp.broadcast_to(_f64(c), a.shape)
+    out = []
+    for band in (low, high):
+        idx = np.nonzero(band)[0]  # static: the band's columns only
+        out.append(
+            _band_stats(a[:, idx], ratio[:, idx], in_lattice[:, idx], cb[:, idx], mean, pfa_model)
+        )
+    (dl, pl, lpl, nl, sl), (dh, ph, lph, nh, sh) = out
     return DetectionStats(dl, dh, pl, ph, lpl, lph, nl, nh, sl, sh)
 
 
-def detection_ratio(coeffs, w, c, t_min, n_low: int, n_high: int, *, mean=0.5) -> DetectionStats:
+def detection_ratio(
+    coeffs, w, c, t_min, n_low: int, n_high: int, *, mean=0.5, pfa_model: str = "saddlepoint"
+) -> DetectionStats:
     """D_L and D_H of eq. 59 with their H0 false-alarm probabilities.
 
     Args:
@@ -290,16 +694,33 @@ def detection_ratio(coeffs, w, c, t_min, n_low: int, n_high: int, *, mean=0.5) -
       c: strengths in (0, 1), scalar, (n_coef,) or (K, n_coef).
       t_min: threshold > 0 (scalar or broadcastable).
       n_low, n_high: band limits N_L, N_H (static ints, 1 <= N_L <= N_H <= n_max).
-      mean: H0 mean of D used for Pfa (1/2 in the paper, eq. 84).
+      mean: H0 mean of D for the Gaussian model (1/2 in the paper, eq. 84);
+        the saddlepoint model does not use it (its mean is that of the v model).
+      pfa_model: how Pfa = P(D >= d | H0) is computed given the weights |u'|
+        over S_F. ``"saddlepoint"`` (default): :func:`log_tail_saddlepoint`,
+        the v_i independent with the in-cell model of :func:`h0_v_moments`
+        for each coefficient's own c (accurate in relative terms from the
+        bulk to far below 1e-300; the Gaussian overstates small Pfa: 1.2x to
+        4x at 1e-3, by hundreds of decades near d = 1). ``"gaussian"``: the
+        paper's CLT model Phi(-(d - mean) / sigma) (App. C, the behaviour before).
 
     Returns:
       :class:`DetectionStats` of scalars. Empty band: d = nan, pfa = 1, count 0.
+      d = 1 (unattacked, eq. 70) has Pfa 0 (log10 -inf) in the saddlepoint
+      model (D <= 1 and P(D = 1) = 0). ``sigma_*`` is the paper's
+      sqrt(sum a^2 / 12) / sum a in both models (the threshold of
+      :func:`threshold_for_pfa` and of the tuner build on it); the exact-model
+      value is ``detection_sigma(a, mask, c)``.
     """
     coeffs = _f64(coeffs)
     if coeffs.ndim != 2:
         raise ValueError(f"coeffs must be (K, n_coef), got shape {coeffs.shape}")
     _check_bands(n_low, n_high, _n_max_from(coeffs.shape[-1]))
-    return _detection_ratio(coeffs, w, c, t_min, mean, n_low=int(n_low), n_high=int(n_high))
+    if pfa_model not in _PFA_MODELS:
+        raise ValueError(f"pfa_model must be one of {_PFA_MODELS}, got {pfa_model!r}")
+    return _detection_ratio(
+        coeffs, w, c, t_min, mean, n_low=int(n_low), n_high=int(n_high), pfa_model=pfa_model
+    )
 
 
 # ---------------------------------------------------------------------------
