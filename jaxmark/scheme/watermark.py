@@ -22,10 +22,14 @@ import numpy as np
 
 from jaxmark.mesh.io import Mesh
 from jaxmark.scheme.analysis import Analyzer
-from jaxmark.scheme.embedder import EmbedTrace, closed_loop, h0_mean, ratios, watermarks
+from jaxmark.scheme.embedder import EmbedTrace, closed_loop, ratios, strengths, watermarks
 from jaxmark.scheme.keys import KeyStreams, key_streams
 from jaxmark.scheme.params import Params
-from jaxmark.scheme.statistics import threshold_for_pfa
+from jaxmark.scheme.statistics import (
+    band_masks,
+    quantization_residuals,
+    threshold_for_pfa_saddlepoint,
+)
 
 
 @dataclass(frozen=True)
@@ -35,15 +39,16 @@ class Detection:
     Attributes:
         d_low, d_high: the detection ratios D_L (degrees 1..N_L) and D_H
             (N_L+1..N_H), eq. 59; NaN where no coefficient passed t_min.
-        pfa_low, pfa_high: the analytic false-alarm probabilities P(D >= d | H0)
-            (Gaussian approximation of Appendix C, with the H0 mean of v for a
-            uniform position within the asymmetric cell, 1/2 + ~c/2, and the
-            variance 1/12, which bounds the exact 0.0817 at c = 0.01 from above).
+        pfa_low, pfa_high: the analytic false-alarm probabilities P(D >= d | H0):
+            the saddlepoint (Lugannani-Rice) tail of the weighted sum of the v,
+            each distributed as for a uniform position within its asymmetric
+            cell (mean 1/2 + ~c/2); within 3% of Monte Carlo from 1e-1 to 1e-4,
+            where the paper's Gaussian overstates 1e-3 by up to 4x.
         log10_pfa_low, log10_pfa_high: the same in log10, exact far into the tail.
-        threshold_low: the threshold on D_L for ``params.pfa``.
+        threshold_low: the threshold on D_L for ``params.pfa`` (saddlepoint).
         sigma_low, sigma_high: the H0 standard deviations of D_L and D_H given the
             weights |u'| (Appendix C), which set the thresholds.
-        watermarked: d_low >= threshold_low.
+        watermarked: pfa_low <= params.pfa (equivalently d_low >= threshold_low).
         n_low, n_high: coefficients in S_L and S_H (eq. 62).
         n_patches: patches placed on the mesh.
     """
@@ -107,7 +112,15 @@ def detection_from_coeffs(coeffs, patch_ids, streams, params: Params) -> Detecti
     """The verdict from analysed coefficients (K, n_coef) and the patches' candidate ids."""
     w = watermarks(streams, params)[np.asarray(patch_ids)]
     s = ratios(coeffs, w, params)
-    thr = float(threshold_for_pfa(params.pfa, float(s.sigma_low), h0_mean(params)))
+    c = strengths(params)
+    in_lattice = np.asarray(quantization_residuals(coeffs, w, c, params.t_min)[3])
+    low, _ = band_masks(params.n_high, params.n_low, params.n_high)
+    s_low = in_lattice & low[None, :]
+    thr = (
+        float(threshold_for_pfa_saddlepoint(params.pfa, np.abs(coeffs), s_low, c[None, :]))
+        if s_low.any()
+        else math.nan
+    )
     d_low = float(s.d_low)
     return Detection(
         d_low=d_low,
@@ -119,7 +132,9 @@ def detection_from_coeffs(coeffs, patch_ids, streams, params: Params) -> Detecti
         threshold_low=thr,
         sigma_low=float(s.sigma_low),
         sigma_high=float(s.sigma_high),
-        watermarked=bool(not math.isnan(d_low) and d_low >= thr),
+        # The verdict is the stated Pfa against the requested one (the same as
+        # d_low >= threshold_low, the tail being monotone in d).
+        watermarked=bool(not math.isnan(d_low) and s.log10_pfa_low <= math.log10(params.pfa)),
         n_low=int(s.n_low_used),
         n_high=int(s.n_high_used),
         n_patches=len(patch_ids),

@@ -30,6 +30,7 @@ def test_right_key_detects_after_embedding(marked):
     assert det.watermarked
     assert det.d_low >= 0.99 and det.d_high >= 0.99
     assert det.log10_pfa_low < -5
+    assert det.d_low >= det.threshold_low > 0.5
     assert det.n_patches == 3 and det.n_low > 10
     # The embedder's last figure is the detector's figure on the returned mesh.
     assert det.d_low == pytest.approx(max(trace.d_low), abs=1e-12)
@@ -39,6 +40,8 @@ def test_unmarked_and_wrong_key_are_not_detected(original, marked):
     assert not detect(original, KEY, PARAMS).watermarked
     wrong = [detect(marked[0], f"wrong {i}", PARAMS) for i in range(3)]
     assert not any(d.watermarked for d in wrong)
+    # The verdict and the stated threshold agree.
+    assert all((d.d_low >= d.threshold_low) == d.watermarked for d in wrong)
     assert all(0.2 < d.d_low < 0.8 for d in wrong)
 
 
