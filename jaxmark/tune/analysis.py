@@ -41,10 +41,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import scipy.sparse as sp
-from jax.scipy.special import ndtri
 
 from jaxmark.scheme import lattice as _lattice
-from jaxmark.scheme.statistics import band_masks
+from jaxmark.scheme.statistics import band_masks, threshold_for_pfa_saddlepoint
 from jaxmark.spheroidal.coordinates import cartesian_to_jacobi
 from jaxmark.spheroidal.legendre import n_coefs
 from jaxmark.tune._linear import PrefactoredSolve, bcoo
@@ -289,7 +288,16 @@ def _band_value(u, qu, c, sel, pfa):
     s2 = jnp.sum(jnp.where(sel, a * a, 0.0))
     d = 1.0 - jnp.sum(jnp.where(sel, a * ratio, 0.0)) / s1
     sigma = jnp.sqrt(s2 / 12.0) / s1
-    thr = 0.5 - sigma * ndtri(pfa)
+    # The detector's own threshold (saddlepoint tail of the weighted v); it moves with
+    # the weights |u'|, but only slowly, so the gradient holds it fixed.
+    thr = jax.lax.stop_gradient(
+        threshold_for_pfa_saddlepoint(
+            pfa,
+            jax.lax.stop_gradient(a),
+            sel,
+            jax.lax.stop_gradient(jnp.broadcast_to(jnp.asarray(c), a.shape)),
+        )
+    )
     return DetectionValue(d, thr, sigma, d - thr)
 
 

@@ -81,8 +81,8 @@ def test_detection_value_matches_detector_and_differentiates(analysed):
 
     p = PARAMS
 
-    def f(u):
-        return detection_value(u, w, c, p.t_min, p.n_low, p.n_high, p.pfa).margin
+    def f(u):  # the threshold is held fixed in the gradient: check the part that moves
+        return detection_value(u, w, c, p.t_min, p.n_low, p.n_high, p.pfa).d_low
 
     g = np.asarray(jax.grad(f)(u_att))
     h = 1e-9

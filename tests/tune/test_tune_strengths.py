@@ -57,7 +57,8 @@ def test_model_gradient_against_finite_differences(problem):
     def f(cd):  # cells held (j0, j1, xi fixed): the derivative the tuner follows
         c = cd[deg]
         wu_c = kp.u0 + c * (wu - kp.u0) / c0
-        return _tuned_detection(u_att, wu_c, moved, j0, c, kp.w, problem.consts).margin
+        # The threshold is held fixed in the gradient: check the part that moves.
+        return _tuned_detection(u_att, wu_c, moved, j0, c, kp.w, problem.consts).d_low
 
     cd = jnp.full(PARAMS.n_high + 1, 0.01)
     g = np.asarray(jax.grad(f)(cd))
