@@ -3,6 +3,8 @@
     jaxmark embed IN OUT --key KEY [--strength C] [--patches K] [--n-low NL] [--n-high NH]
     jaxmark detect IN --key KEY [--json]
     jaxmark attack IN OUT NAME [--param name=value ...] --seed S
+    jaxmark evaluate --meshes ... --attacks paper|liris|NAME,... --trials N --wrong-keys M --out DIR
+    jaxmark tune IN OUT.json --key KEY [--attacks ...]
     jaxmark demo
 
 The key may also come from ``--key-file PATH`` or the ``JAXMARK_KEY``
