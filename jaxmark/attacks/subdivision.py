@@ -38,12 +38,7 @@ def loop_subdivision(vertices, faces, *, iterations: int = 1, seed: int | None =
     """
     import igl
 
-    v, f = as_arrays(vertices, faces)
-    k = _check_iterations(iterations)
-    if k == 0 or len(f) == 0:
-        return v.copy(), f.copy()
-    u, g = igl.loop(v, f, k)
-    return np.asarray(u, dtype=np.float64), np.asarray(g, dtype=np.int64)
+    return _igl_subdivision(igl.loop, vertices, faces, iterations)
 
 
 def midpoint_subdivision(vertices, faces, *, iterations: int = 1, seed: int | None = None):
@@ -59,11 +54,16 @@ def midpoint_subdivision(vertices, faces, *, iterations: int = 1, seed: int | No
     """
     import igl
 
+    return _igl_subdivision(igl.upsample, vertices, faces, iterations)
+
+
+def _igl_subdivision(igl_fn, vertices, faces, iterations):
+    """Run a libigl subdivision ``igl_fn(V, F, k)`` with the attacks' input checks."""
     v, f = as_arrays(vertices, faces)
     k = _check_iterations(iterations)
     if k == 0 or len(f) == 0:
         return v.copy(), f.copy()
-    u, g = igl.upsample(v, f, k)
+    u, g = igl_fn(v, f, k)
     return np.asarray(u, dtype=np.float64), np.asarray(g, dtype=np.int64)
 
 
