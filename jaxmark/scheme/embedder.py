@@ -138,17 +138,39 @@ def closed_loop(analyzer: Analyzer, x0: np.ndarray, streams, verbose=None):
 
 def gauss_newton_step(a, resid, mass, n_rows, eps, x):
     """The minimum-norm displacement (n, 3) that moves every patch's coefficients
-    by ``resid`` (K, n_rows) with the charts of analysis ``a`` frozen; also du."""
-    du_cols = np.unique(np.concatenate([m.columns for m in a.maps]))
-    pos = np.searchsorted(du_cols, np.arange(len(x)))
-    bmat = np.zeros((len(a.maps) * n_rows, len(du_cols)))
-    for k, m in enumerate(a.maps):
-        bmat[k * n_rows : (k + 1) * n_rows, pos[m.columns]] = m.matrix
-    minv = 1.0 / mass[du_cols]
-    gram = (bmat * minv) @ bmat.T
+    by ``resid`` (K, n_rows) with the charts of analysis ``a`` frozen; also du.
+
+    The Gram matrix B M^-1 B^T is assembled block by block: block (k, l) only
+    involves the vertices that patches k and l share, so patches that do not
+    overlap contribute zero blocks and the cost is that of the K diagonal
+    blocks rather than of one dense (K r) x n product.
+    """
+    maps = a.maps
+    minv = [1.0 / mass[m.columns] for m in maps]
+    k_n = len(maps)
+    gram = np.zeros((k_n * n_rows, k_n * n_rows))
+    for k in range(k_n):
+        bk = maps[k].matrix
+        blk = slice(k * n_rows, (k + 1) * n_rows)
+        gram[blk, blk] = (bk * minv[k]) @ bk.T
+        for l in range(k + 1, k_n):
+            shared, ik, il = np.intersect1d(
+                maps[k].columns, maps[l].columns, assume_unique=True, return_indices=True
+            )
+            if len(shared) == 0:
+                continue
+            bl = maps[l].matrix
+            off = (bk[:, ik] / mass[shared]) @ bl[:, il].T
+            bll = slice(l * n_rows, (l + 1) * n_rows)
+            gram[blk, bll] = off
+            gram[bll, blk] = off.T
     gram[np.diag_indices_from(gram)] += 1e-14 * np.trace(gram) / len(gram)
     y = sla.cho_solve(sla.cho_factor(gram), resid.ravel())
-    du = minv * (bmat.T @ y)
+    du_full = np.zeros(len(x))
+    for k, m in enumerate(maps):
+        du_full[m.columns] += minv[k] * (m.matrix.T @ y[k * n_rows : (k + 1) * n_rows])
+    du_cols = np.unique(np.concatenate([m.columns for m in maps]))
+    du = du_full[du_cols]
     lam, phi, u = (v[du_cols] for v in a.jacobi)
     moved = a.frame.invert(np.asarray(jacobi_to_cartesian(lam, phi, u + du, eps)))
     g = np.zeros_like(x)

@@ -112,15 +112,25 @@ def analysed_basis(lam, phi, n_max):
     return jnp.stack(cols, axis=-1)
 
 
+BASIS_CHUNK = 16384
+
+
 def basis_at(lam: np.ndarray, phi: np.ndarray, n_max: int) -> np.ndarray:
-    """:func:`analysed_basis` at the points (p, r), padded to a bucketed length so
-    that jit compiles once per bucket, not once per patch."""
+    """:func:`analysed_basis` at the points (p, r), evaluated in fixed-size chunks of
+    ``BASIS_CHUNK`` points (the last one zero-padded), so that jit compiles once
+    per ``n_max``, whatever the patch sizes (padding to a per-patch bucket made
+    each new bucket length a fresh compilation, ~0.25 s, inside warm embeddings)."""
     p = len(lam)
-    bucket = 8192 * max(1, -(-p // 8192))
-    lp = np.zeros(bucket)
-    fp = np.zeros(bucket)
+    n_chunks = max(1, -(-p // BASIS_CHUNK))
+    lp = np.zeros(n_chunks * BASIS_CHUNK)
+    fp = np.zeros(n_chunks * BASIS_CHUNK)
     lp[:p], fp[:p] = lam, phi
-    return np.asarray(analysed_basis(jnp.asarray(lp), jnp.asarray(fp), n_max))[:p]
+    parts = [
+        analysed_basis(jnp.asarray(lp[i : i + BASIS_CHUNK]), jnp.asarray(fp[i : i + BASIS_CHUNK]),
+                       n_max)
+        for i in range(0, n_chunks * BASIS_CHUNK, BASIS_CHUNK)
+    ]  # fmt: skip
+    return np.concatenate([np.asarray(b) for b in parts])[:p]
 
 
 class PatchMap(NamedTuple):
