@@ -14,7 +14,9 @@ False
 
 from __future__ import annotations
 
+import hashlib
 import math
+from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -71,6 +73,33 @@ class Detection:
         return {k: getattr(self, k) for k in self.__dataclass_fields__}
 
 
+_ANALYZERS: OrderedDict = OrderedDict()
+_ANALYZER_CACHE_SIZE = 4
+
+
+def analyzer_for(n_vertices: int, faces, params: Params) -> Analyzer:
+    """The :class:`Analyzer` of a connectivity, reused across calls.
+
+    An Analyzer depends only on the faces, the vertex count and the parameters
+    (its smoothing operator is factorized once); detecting many suspects of the
+    same connectivity, or detecting right after embedding, skips that work.
+    Keyed by a SHA-256 of the face array, so a different connectivity never
+    gets another's analyzer; the last ``_ANALYZER_CACHE_SIZE`` are kept.
+    """
+    faces = np.ascontiguousarray(faces, dtype=np.int64)
+    digest = hashlib.sha256(faces.tobytes()).hexdigest()
+    key = (int(n_vertices), faces.shape, digest, params)
+    a = _ANALYZERS.get(key)
+    if a is None:
+        a = Analyzer(n_vertices, faces, params)
+        _ANALYZERS[key] = a
+        while len(_ANALYZERS) > _ANALYZER_CACHE_SIZE:
+            _ANALYZERS.popitem(last=False)
+    else:
+        _ANALYZERS.move_to_end(key)
+    return a
+
+
 def _streams(key) -> KeyStreams:
     return key if isinstance(key, KeyStreams) else key_streams(key)
 
@@ -99,7 +128,7 @@ def embed(
     mesh = _check_mesh(mesh)
     params = Params() if params is None else params
     streams = _streams(key)
-    analyzer = Analyzer(mesh.n_vertices, np.asarray(mesh.faces), params)
+    analyzer = analyzer_for(mesh.n_vertices, mesh.faces, params)
     x0 = np.array(mesh.vertices[analyzer.vertices])
     x, trace = closed_loop(analyzer, x0, streams, verbose=callback)
     out = np.array(mesh.vertices)
@@ -146,9 +175,16 @@ def detect(mesh: Mesh, key, params: Params | None = None) -> Detection:
     mesh = _check_mesh(mesh)
     params = Params() if params is None else params
     streams = _streams(key)
-    analyzer = Analyzer(mesh.n_vertices, np.asarray(mesh.faces), params)
+    analyzer = analyzer_for(mesh.n_vertices, mesh.faces, params)
     a = analyzer.analyze(np.array(mesh.vertices[analyzer.vertices]), streams, require_all=False)
     return detection_from_coeffs(a.coeffs, a.patch_ids, streams, params)
 
 
-__all__ = ["Detection", "EmbedTrace", "detect", "detection_from_coeffs", "embed"]
+__all__ = [
+    "Detection",
+    "EmbedTrace",
+    "analyzer_for",
+    "detect",
+    "detection_from_coeffs",
+    "embed",
+]

@@ -88,3 +88,22 @@ def test_bad_inputs_have_one_line_errors():
         detect("not a mesh", KEY, PARAMS)
     with pytest.raises(ValueError, match="empty"):
         jaxmark.derive_key("")
+
+
+def test_analyzer_cache_is_keyed_by_connectivity_and_params(original, marked):
+    from jaxmark.scheme import watermark as wm
+    from jaxmark.scheme.analysis import Analyzer
+
+    mesh, _ = marked
+    a1 = wm.analyzer_for(mesh.n_vertices, mesh.faces, PARAMS)
+    assert wm.analyzer_for(original.n_vertices, np.array(original.faces), PARAMS) is a1
+    assert wm.analyzer_for(mesh.n_vertices, mesh.faces, Params(n_patches=3, n_high=7)) is not a1
+    flipped = np.array(mesh.faces)[:, [0, 2, 1]]
+    assert wm.analyzer_for(mesh.n_vertices, flipped, PARAMS) is not a1
+    # A cached analyzer gives bit-identical coefficients to a fresh one.
+    x = np.array(mesh.vertices[a1.vertices])
+    streams = jaxmark.key_streams(KEY)
+    fresh = Analyzer(mesh.n_vertices, np.asarray(mesh.faces), PARAMS).analyze(x, streams)
+    cached = a1.analyze(x, streams)
+    assert np.array_equal(fresh.coeffs, cached.coeffs)
+    assert np.array_equal(fresh.patch_ids, cached.patch_ids)
