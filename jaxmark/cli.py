@@ -4,6 +4,7 @@
     jaxmark detect IN --key KEY [--json]
     jaxmark attack IN OUT NAME [--param name=value ...] --seed S
     jaxmark evaluate --meshes ... --attacks paper|liris|NAME,... --trials N --wrong-keys M --out DIR
+                     [--method spheroidal,cho-mean,cho-variance] [--cho-bits B] [--cho-alpha A]
     jaxmark tune IN OUT.json --key KEY [--attacks ...]
     jaxmark demo
 
@@ -181,7 +182,8 @@ def _cmd_demo(args):
 
 
 def _cmd_evaluate(args):
-    from jaxmark.evaluate import EvalConfig, Settings, resolve_attacks, run_evaluation
+    from jaxmark.evaluate import EvalConfig, EvalError, Settings, resolve_attacks, run_evaluation
+    from jaxmark.evaluate.trials import check_methods
 
     def floats(text, what):
         try:
@@ -201,6 +203,19 @@ def _cmd_evaluate(args):
     for name in ("trials", "wrong_keys", "h0_sequences", "mrms_samples"):
         if getattr(args, name) is not None and getattr(args, name) < (1 if name == "trials" else 0):
             raise CLIError(f"--{name.replace('_', '-')} must be >= {1 if name == 'trials' else 0}")
+    try:
+        methods = check_methods(args.method.split(","))
+        attacks = resolve_attacks(args.attacks)
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
+    cho = {}
+    if args.cho_bits is not None:
+        cho["n_bits"] = args.cho_bits
+    if args.cho_alpha is not None:
+        cho["alpha"] = args.cho_alpha
+    if cho and all(m == "spheroidal" for m in methods):
+        raise CLIError("--cho-bits and --cho-alpha need --method cho-mean or cho-variance")
+    baseline_params = {m: dict(cho) for m in methods if m.startswith("cho-") and cho}
     settings = Settings(
         params=_params(args),
         wrong_keys=args.wrong_keys,
@@ -210,7 +225,7 @@ def _cmd_evaluate(args):
     )
     config = EvalConfig(
         meshes=meshes,
-        attacks=resolve_attacks(args.attacks),
+        attacks=attacks,
         trials=args.trials,
         out=Path(args.out),
         settings=settings,
@@ -220,9 +235,13 @@ def _cmd_evaluate(args):
         scheduler=args.scheduler,
         progress=not args.no_progress,
         plots=not args.no_plots,
+        methods=methods,
+        baseline_params=baseline_params,
     )
     try:
         res = run_evaluation(config)
+    except EvalError as exc:
+        raise CLIError(str(exc)) from None
     except KeyboardInterrupt:
         print(
             f"jaxmark evaluate: interrupted; what finished is in {args.out}/records.jsonl: "
@@ -321,6 +340,14 @@ def build_parser() -> argparse.ArgumentParser:
         default="paper",
         help="paper, liris, letters A-K or preset names, comma-separated",
     )
+    p.add_argument(
+        "--method",
+        default="spheroidal",
+        help="methods measured, comma-separated: spheroidal (jaxmark's scheme), cho-mean, "
+        "cho-variance (Cho et al. 2007, Methods I and II); default spheroidal",
+    )
+    p.add_argument("--cho-bits", type=int, help="payload bits of the Cho methods (default 64)")
+    p.add_argument("--cho-alpha", type=float, help="strength alpha of the Cho methods (0.05)")
     p.add_argument("--trials", type=int, default=10, help="keys per mesh (H1 trials a cell)")
     p.add_argument("--wrong-keys", type=int, default=20, help="full wrong keys per trial")
     p.add_argument(

@@ -11,10 +11,18 @@
 * :mod:`.plots`: ROC curves and histograms (matplotlib, optional).
 
 From the command line: ``jaxmark evaluate --meshes a.obj,b.ply --attacks
-paper --trials N --wrong-keys M --out DIR``.
+paper --trials N --wrong-keys M --out DIR [--method spheroidal,cho-mean,cho-variance]``:
+the spheroidal scheme (default) and the baselines of :mod:`jaxmark.baselines`
+through the same protocol (``EvalConfig.methods``).
 """
 
-from jaxmark.evaluate.runner import EvalConfig, EvalError, RunResult, run_evaluation
+from jaxmark.evaluate.runner import (
+    EvalConfig,
+    EvalError,
+    RunResult,
+    resolve_baselines,
+    run_evaluation,
+)
 from jaxmark.evaluate.store import RecordStore, StoreError
 from jaxmark.evaluate.trials import Settings, resolve_attacks
 
@@ -26,5 +34,6 @@ __all__ = [
     "Settings",
     "StoreError",
     "resolve_attacks",
+    "resolve_baselines",
     "run_evaluation",
 ]

@@ -4,21 +4,31 @@ on a Dask cluster, store each record as it comes, and write the tables at the en
 Files in the output folder ``DIR``:
 
 * ``run.json``: the settings fingerprint (scheme parameters, wrong keys, batch
-  size, MRMS samples, seed), the SHA-256 of every mesh file and a digest of
-  the scheme's code. A later run into the same folder must have the same
-  settings and meshes (it may add trials, attacks, meshes or strengths);
-  otherwise it stops with an error. A changed code digest is warned about.
+  size, MRMS samples, seed), the SHA-256 of every mesh file, a digest of
+  the scheme's code and, once a baseline method has run, its parameters
+  (``baselines``). A later run into the same folder must have the same
+  settings, meshes and baseline parameters (it may add trials, attacks,
+  meshes, strengths or methods); otherwise it stops with an error. A changed
+  code digest is warned about.
 * ``records.jsonl``: every record (:mod:`jaxmark.evaluate.store`), fsynced
   one by one. A re-run skips every job whose records are all there, so an
   interrupted run resumes where it stopped.
-* ``cache/``: the marked mesh of each (mesh, trial) at the main strength
-  (``.npz``), so that all attacks of a trial, in this run and in a resumed one,
-  reuse one embedding.
+* ``cache/``: the marked mesh of each (method, mesh, trial) at the main
+  strength (``.npz``), so that all attacks of a trial, in this run and in a
+  resumed one, reuse one embedding.
 * ``errors.jsonl``: jobs that raised (the run goes on with the others; their
   records are missing, so the next run retries them).
-* ``summary.json``, ``tables.md`` (Tables I and II and the details; nothing
-  in them depends on timing, so an interrupted and resumed run writes the
-  same files as an uninterrupted one), ``timings.md``, and ``plots/*.png``.
+* ``summary.json``, ``tables.md`` (Tables I and II and the details, and for
+  each baseline method its Table I, bit error rates and MRMS; nothing in them
+  depends on timing, so an interrupted and resumed run writes the same files
+  as an uninterrupted one), ``timings.md``, and ``plots/*.png`` (the
+  spheroidal scheme's).
+
+Methods (``EvalConfig.methods``, ``jaxmark evaluate --method``): the spheroidal
+scheme (default) and the baselines of :mod:`jaxmark.baselines`, each with its
+own embeddings and attack jobs through the same protocol (see
+:mod:`jaxmark.evaluate.trials`). A run of the scheme alone writes exactly
+what it wrote before there were methods.
 
 Jobs: per (mesh, trial) one embedding at the main strength, which unlocks the
 trial's attack jobs (one per attack); per (mesh, trial < mrms_trials, c) one
@@ -41,18 +51,26 @@ import sys
 import time
 import traceback
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from jaxmark.evaluate import trials as T
-from jaxmark.evaluate.store import RecordStore, _clean
+from jaxmark.evaluate.store import DEFAULT_METHOD, RecordStore, _clean, method_role
 from jaxmark.evaluate.summary import collect_cells, summarize, timing_summary
-from jaxmark.evaluate.tables import details_table, table_one, table_two, timing_table
+from jaxmark.evaluate.tables import (
+    METHOD_LABELS,
+    baseline_mrms_table,
+    ber_table,
+    details_table,
+    table_one,
+    table_two,
+    timing_table,
+)
 
-__all__ = ["EvalConfig", "EvalError", "RunResult", "run_evaluation"]
+__all__ = ["EvalConfig", "EvalError", "RunResult", "resolve_baselines", "run_evaluation"]
 
 
 class EvalError(ValueError):
@@ -76,6 +94,12 @@ class EvalConfig:
         progress: show a progress bar on stderr.
         plots: write the PNG figures (skipped with a message without matplotlib).
         cache_dir: where marked meshes are cached (None: ``out/cache``).
+        methods: the watermarking methods measured (:data:`trials.METHODS`:
+            ``"spheroidal"``, ``"cho-mean"``, ``"cho-variance"``); default the
+            scheme alone.
+        baseline_params: per baseline method, ``ChoParams`` overrides
+            (``{"cho-mean": {"alpha": 0.02, "n_bits": 64}}``); its ``alpha`` is
+            the strength of its marked meshes.
     """
 
     meshes: tuple[str, ...]
@@ -90,6 +114,31 @@ class EvalConfig:
     progress: bool = True
     plots: bool = True
     cache_dir: Path | None = None
+    methods: tuple[str, ...] = (DEFAULT_METHOD,)
+    baseline_params: Mapping[str, Mapping] = field(default_factory=dict)
+
+
+def resolve_baselines(config: EvalConfig) -> dict:
+    """The :class:`jaxmark.baselines.BaselineMethod` of every baseline in ``config.methods``
+    (with its ``baseline_params``); EvalError for an unknown method or bad parameters."""
+    try:
+        methods = T.check_methods(config.methods)
+    except ValueError as exc:
+        raise EvalError(str(exc)) from None
+    unknown = [m for m in config.baseline_params if m not in T.METHODS or m == DEFAULT_METHOD]
+    if unknown:
+        raise EvalError(f"baseline_params for {unknown[0]!r}, which is not a baseline method")
+    from jaxmark.baselines import get_method
+
+    out = {}
+    for m in methods:
+        if m == DEFAULT_METHOD:
+            continue
+        try:
+            out[m] = get_method(m, **dict(config.baseline_params.get(m, {})))
+        except (TypeError, ValueError) as exc:
+            raise EvalError(f"{m}: {exc}") from None
+    return out
 
 
 @dataclass
@@ -155,8 +204,9 @@ def code_digest() -> str:
     return h.hexdigest()[:16]
 
 
-def _check_run_file(out: Path, settings: T.Settings, shas: dict) -> None:
-    """Create or check ``run.json``: same settings and mesh files, or EvalError.
+def _check_run_file(out: Path, settings: T.Settings, shas: dict, baselines=None) -> None:
+    """Create or check ``run.json``: same settings, mesh files and baseline parameters
+    (``baselines``: method -> BaselineMethod), or EvalError.
 
     A different :func:`code_digest` (the scheme's code changed since the stored
     records were made) is only warned about on stderr: the run goes on, mixing
@@ -178,6 +228,13 @@ def _check_run_file(out: Path, settings: T.Settings, shas: dict) -> None:
             if name in meshes and meshes[name] != sha:
                 raise EvalError(f"{out} holds a run on another file named {name!r}")
             meshes.setdefault(name, sha)
+        for name, bl in (baselines or {}).items():
+            prev = old.get("baselines", {}).get(name)
+            if prev is not None and prev != _clean(dataclasses.asdict(bl.params)):
+                raise EvalError(
+                    f"{out} holds a {name} run with other parameters; use another --out "
+                    "or the same parameters"
+                )
         if old.get("code") not in (None, code):
             print(
                 f"jaxmark evaluate: warning: the scheme's code changed since {out} was "
@@ -185,8 +242,13 @@ def _check_run_file(out: Path, settings: T.Settings, shas: dict) -> None:
                 "stay as they are. Use another --out for a clean run.",
                 file=sys.stderr,
             )
-    text = json.dumps({"settings": _clean(fp), "meshes": meshes, "code": code}, indent=1)
-    _atomic_write_text(path, text)
+    doc = {"settings": _clean(fp), "meshes": meshes, "code": code}
+    known = dict(old.get("baselines", {})) if path.exists() else {}
+    for name, bl in (baselines or {}).items():
+        known[name] = _clean(dataclasses.asdict(bl.params))
+    if known:
+        doc["baselines"] = known
+    _atomic_write_text(path, json.dumps(doc, indent=1))
 
 
 def _cache_path(cache: Path, mesh: str, sha: str, trial: int, settings: T.Settings) -> Path:
@@ -196,6 +258,25 @@ def _cache_path(cache: Path, mesh: str, sha: str, trial: int, settings: T.Settin
                        "params": _clean(T.params_to_dict(settings.params))},
                       sort_keys=True)  # fmt: skip
     return cache / f"{mesh}-t{trial}-{hashlib.sha256(blob.encode()).hexdigest()[:16]}.npz"
+
+
+def _baseline_cache_path(cache: Path, mesh: str, sha: str, trial: int, settings: T.Settings,
+                         baseline) -> Path:  # fmt: skip
+    """The cached marked mesh of a baseline's (mesh file, trial): a function of the
+    file, the run seed and the baseline's parameters only."""
+    blob = json.dumps({"mesh": sha, "trial": trial, "seed": settings.seed,
+                       "method": baseline.name,
+                       "params": _clean(dataclasses.asdict(baseline.params))},
+                      sort_keys=True)  # fmt: skip
+    digest = hashlib.sha256(blob.encode()).hexdigest()[:16]
+    return cache / f"{mesh}-{baseline.name}-t{trial}-{digest}.npz"
+
+
+def _job_cache_path(cache: Path, job, meshes: dict) -> Path:
+    sha = meshes[job.mesh][2]
+    if job.method == DEFAULT_METHOD:
+        return _cache_path(cache, job.mesh, sha, job.trial, job.settings)
+    return _baseline_cache_path(cache, job.mesh, sha, job.trial, job.settings, job.baseline)
 
 
 def _save_marked(path: Path, vertices: np.ndarray) -> None:
@@ -390,7 +471,62 @@ def _log_error(out: Path, job, exc: BaseException) -> dict:
 
 
 def tables_markdown(summary: dict, config: EvalConfig) -> str:
-    """The ``tables.md`` text: settings, Table I (both H0), Table II, details."""
+    """The ``tables.md`` text: settings, Table I (both H0), Table II, details; and for
+    each baseline method its sections (:func:`baseline_markdown`)."""
+    methods = T.check_methods(config.methods)
+    if methods == (DEFAULT_METHOD,):
+        return _scheme_markdown(summary, config)
+    parts = ["# Evaluation: " + ", ".join(methods), ""]
+    if DEFAULT_METHOD in methods:
+        text = _scheme_markdown(summary, config).split("\n", 1)[1]
+        parts += [f"# {METHOD_LABELS[DEFAULT_METHOD]}: Tables I and II", text]
+    baselines = resolve_baselines(config)
+    for m in methods:
+        if m != DEFAULT_METHOD:
+            parts.append(baseline_markdown(m, summary["methods"][m], config, baselines[m]))
+    return "\n".join(parts)
+
+
+def baseline_markdown(method: str, msum: dict, config: EvalConfig, baseline) -> str:
+    """A baseline's sections of ``tables.md``: Table I (EER of the bit correlation, both
+    H0), the bit error rate per attack, the MRMS of its embeddings and the details."""
+    s = config.settings
+    p = baseline.params
+    return "\n".join([
+        f"# {METHOD_LABELS.get(method, method)}: `{method}`",
+        "",
+        f"{p.n_bits} bits, alpha = {p.alpha:g}, norms from the {p.centre} centroid, "
+        f"delta_k = {p.delta_k:g}, {p.max_passes} passes at most; run seed {s.seed}. "
+        f"Detection statistic: the correlation of the extracted and embedded bits "
+        f"(2 matches / {p.n_bits} - 1), Pfa from the binomial tail. Per cell: "
+        f"{config.trials} trials (keys); H0 per trial: {s.wrong_keys} wrong keys on the "
+        f"attacked marked mesh and the right key on the attacked unmarked mesh, and "
+        f"{s.h0_sequences} random payloads against the right key's extraction.",
+        "",
+        f"## {method}: Table I, EER of the bit correlation, H0 = wrong keys + unmarked mesh",
+        "",
+        table_one({"cells": msum["cells"]}, "full", paper=False),
+        "",
+        f"## {method}: Table I, H0 = random payloads against the right key's extraction",
+        "",
+        table_one({"cells": msum["cells"]}, "batch", paper=False),
+        "",
+        f"## {method}: bit error rate after each attack (mean over the trials, max)",
+        "",
+        ber_table(msum["cells"]),
+        "",
+        f"## {method}: MRMS of the embeddings (median, range)",
+        "",
+        baseline_mrms_table(msum["embeddings"]),
+        "",
+        f"## {method}: details per cell (D = bit correlation)",
+        "",
+        details_table({"cells": msum["cells"]}),
+        "",
+    ])  # fmt: skip
+
+
+def _scheme_markdown(summary: dict, config: EvalConfig) -> str:
     s = config.settings
     p = s.params
     mt = config.mrms_trials if config.mrms_trials is not None else config.trials
@@ -429,14 +565,49 @@ def tables_markdown(summary: dict, config: EvalConfig) -> str:
     ])  # fmt: skip
 
 
-def _plan(config, store, meshes, cache):
-    """The jobs still to run: main embeddings, ready attack jobs, Table II embeddings."""
+def _plan_baseline(config, store, meshes, cache, baseline, out):
+    """:func:`_plan`'s share for one baseline method (no Table II: its one alpha)."""
+    s = config.settings
+    method, alpha = baseline.name, baseline.strength
+    main_embeds, ready_attacks, waiting, marked = out
+    role = method_role(method, T.baseline_embed_role(alpha))
+    for name, (v, _, sha) in meshes.items():
+        for t in range(config.trials):
+            main_rec = store.get((name, T.EMBEDDING, t, role))
+            jobs = []
+            for a in config.attacks:
+                missing = tuple(r for r in T.ROLES if (name, a, t, method_role(method, r))
+                                not in store)  # fmt: skip
+                if missing:
+                    jobs.append(T.AttackJob(name, a, t, 0, s, missing, method, baseline))
+            mv = None
+            if jobs and main_rec is not None:
+                mv = _load_marked(_baseline_cache_path(cache, name, sha, t, s, baseline), len(v))
+            if main_rec is None or (jobs and mv is None):
+                main_embeds.append(T.EmbedJob(name, t, alpha, s, True, method, baseline))
+                waiting[(method, name, t)] = jobs
+            elif jobs:
+                marked[(method, name, t)] = mv
+                ready_attacks.extend(jobs)
+
+
+def _plan(config, store, meshes, cache, baselines=None):
+    """The jobs still to run: main embeddings, ready attack jobs, Table II embeddings.
+
+    ``waiting`` and ``marked`` are keyed by (method, mesh, trial)."""
     s = config.settings
     main_c = s.params.strength
     mt = config.mrms_trials if config.mrms_trials is not None else config.trials
     main_embeds, ready_attacks, table2 = [], [], []
-    waiting: dict[tuple[str, int], list[T.AttackJob]] = {}
-    marked: dict[tuple[str, int], np.ndarray] = {}
+    waiting: dict[tuple[str, str, int], list[T.AttackJob]] = {}
+    marked: dict[tuple[str, str, int], np.ndarray] = {}
+    methods = T.check_methods(config.methods)
+    for method in methods:
+        if method != DEFAULT_METHOD:
+            _plan_baseline(config, store, meshes, cache, (baselines or {})[method],
+                           (main_embeds, ready_attacks, waiting, marked))  # fmt: skip
+    if DEFAULT_METHOD not in methods:
+        return main_embeds, ready_attacks, table2, waiting, marked
     for name, (v, _, sha) in meshes.items():
         for t in range(max(config.trials, mt)):
             main_rec = store.get((name, T.EMBEDDING, t, T.embed_role(main_c)))
@@ -453,9 +624,9 @@ def _plan(config, store, meshes, cache):
             wanted = t < config.trials or (main_c in config.strengths and t < mt)
             if (main_rec is None and wanted) or (jobs and mv is None):
                 main_embeds.append(T.EmbedJob(name, t, main_c, s, keep=t < config.trials))
-                waiting[(name, t)] = jobs
+                waiting[(DEFAULT_METHOD, name, t)] = jobs
             elif jobs:
-                marked[(name, t)] = mv
+                marked[(DEFAULT_METHOD, name, t)] = mv
                 ready_attacks.extend(dataclasses.replace(j, key_attempt=attempt) for j in jobs)
             if t < mt:
                 for c in config.strengths:
@@ -473,14 +644,17 @@ def run_evaluation(config: EvalConfig) -> RunResult:
     t_start = time.perf_counter()
     if config.trials < 1:
         raise EvalError("need at least one trial")
+    baselines = resolve_baselines(config)
     out = Path(config.out)
     out.mkdir(parents=True, exist_ok=True)
     cache = Path(config.cache_dir) if config.cache_dir else out / "cache"
     meshes = _load_meshes(config.meshes)
-    _check_run_file(out, config.settings, {n: m[2] for n, m in meshes.items()})
+    _check_run_file(out, config.settings, {n: m[2] for n, m in meshes.items()}, baselines)
     store = RecordStore(out / "records.jsonl")
     n_before = len(store)
-    main_embeds, ready_attacks, table2, waiting, marked = _plan(config, store, meshes, cache)
+    main_embeds, ready_attacks, table2, waiting, marked = _plan(
+        config, store, meshes, cache, baselines
+    )
     n_jobs = len(main_embeds) + len(ready_attacks) + len(table2)
     n_jobs += sum(len(v) for v in waiting.values())
     failures: list[dict] = []
@@ -489,7 +663,7 @@ def run_evaluation(config: EvalConfig) -> RunResult:
     q_attack, q_main, q_t2 = deque(ready_attacks), deque(main_embeds), deque(table2)
     remaining = {k: 0 for k in marked}
     for j in ready_attacks:
-        remaining[(j.mesh, j.trial)] += 1
+        remaining[(j.method, j.mesh, j.trial)] += 1
     inflight: dict = {}
     shared: dict = {}
 
@@ -505,7 +679,7 @@ def run_evaluation(config: EvalConfig) -> RunResult:
                 job = q.popleft()
                 v, f = mesh_args(job.mesh)
                 if isinstance(job, T.AttackJob):
-                    key = (job.mesh, job.trial)
+                    key = (job.method, job.mesh, job.trial)
                     if config.scheduler and isinstance(marked[key], np.ndarray):
                         marked[key] = backend.share(marked[key])
                     inflight[backend.submit("run_job", job, v, f, marked[key])] = job
@@ -520,7 +694,7 @@ def run_evaluation(config: EvalConfig) -> RunResult:
         except Exception as exc:  # noqa: BLE001 (a failed job: logged, the run goes on)
             failures.append(_log_error(out, job, exc))
             if isinstance(job, T.EmbedJob) and job.keep:
-                for dep in waiting.pop((job.mesh, job.trial), []):
+                for dep in waiting.pop((job.method, job.mesh, job.trial), []):
                     failures.append(_log_error(out, dep, RuntimeError("its embedding failed")))
                     progress.update(dep.label)
             progress.update(job.label)
@@ -528,18 +702,16 @@ def run_evaluation(config: EvalConfig) -> RunResult:
         for r in records:
             store.append(r)
         if isinstance(job, T.EmbedJob) and job.keep:
-            key = (job.mesh, job.trial)
-            v, f, sha = meshes[job.mesh]
-            _save_marked(_cache_path(cache, job.mesh, sha, job.trial, config.settings), mv)
+            key = (job.method, job.mesh, job.trial)
+            _save_marked(_job_cache_path(cache, job, meshes), mv)
             deps = waiting.pop(key, [])
             if deps:
                 attempt = int(records[0]["key_attempt"])
                 marked[key] = mv
                 remaining[key] = len(deps)
-                q_attack.extend(T.AttackJob(d.mesh, d.attack, d.trial, attempt, d.settings,
-                                            d.roles) for d in deps)  # fmt: skip
+                q_attack.extend(dataclasses.replace(d, key_attempt=attempt) for d in deps)
         elif isinstance(job, T.AttackJob):
-            key = (job.mesh, job.trial)
+            key = (job.method, job.mesh, job.trial)
             remaining[key] -= 1
             if remaining[key] == 0:
                 marked.pop(key, None)
@@ -564,18 +736,21 @@ def run_evaluation(config: EvalConfig) -> RunResult:
         store.close()
 
     new_records = len(RecordStore(out / "records.jsonl")) - n_before
-    res = _finish(config, out, meshes, new_records, failures, t_start)
+    res = _finish(config, out, meshes, new_records, failures, t_start, baselines)
     res.backend = backend.name if backend is not None else None
     return res
 
 
-def _finish(config, out, meshes, new_records, failures, t_start) -> RunResult:
+def _finish(config, out, meshes, new_records, failures, t_start, baselines=None) -> RunResult:
     store = RecordStore(out / "records.jsonl")
     records = list(store)
     store.close()
     names = list(meshes)
+    methods = T.check_methods(config.methods)
+    baselines = resolve_baselines(config) if baselines is None else baselines
     mt = config.mrms_trials if config.mrms_trials is not None else config.trials
-    summary = summarize(records, names, config.attacks, config.trials, config.strengths, mt)
+    summary = summarize(records, names, config.attacks, config.trials, config.strengths, mt,
+                        methods, {m: (b.strength,) for m, b in baselines.items()})  # fmt: skip
     files = []
     path = out / "summary.json"
     _atomic_write_text(path, json.dumps(_clean(summary), indent=1, sort_keys=True) + "\n")
@@ -584,15 +759,21 @@ def _finish(config, out, meshes, new_records, failures, t_start) -> RunResult:
     _atomic_write_text(path, tables_markdown(summary, config))
     files.append(path)
     timings = timing_summary(records, config.settings.params.strength)
+    text = "# Measured seconds (medians over the stored records)\n\n" + timing_table(timings)
+    if methods != (DEFAULT_METHOD,):
+        all_timings = {DEFAULT_METHOD: timings} if DEFAULT_METHOD in methods else {}
+        text = "# Measured seconds (medians over the stored records)\n"
+        for m in methods:
+            if m != DEFAULT_METHOD:
+                all_timings[m] = timing_summary(records, baselines[m].strength, m)
+            text += f"\n## {m}\n\n" + timing_table(all_timings[m]) + "\n"
+        timings = all_timings
     path = out / "timings.md"
-    _atomic_write_text(
-        path,
-        "# Measured seconds (medians over the stored records)\n\n" + timing_table(timings) + "\n",
-    )
+    _atomic_write_text(path, text.rstrip("\n") + "\n")
     files.append(path)
     _atomic_write_text(out / "timings.json", json.dumps(_clean(timings), indent=1) + "\n")
     files.append(out / "timings.json")
-    if config.plots:
+    if config.plots and DEFAULT_METHOD in methods:
         try:
             from jaxmark.evaluate.plots import write_plots
 

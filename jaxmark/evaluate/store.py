@@ -5,8 +5,14 @@ A run writes every result as soon as it exists, so that an interrupted run
 a second run with the same settings does only what is missing.
 
 * A record is a JSON object with the four key fields ``mesh`` (str),
-  ``attack`` (str), ``trial`` (int) and ``role`` (str) plus its payload. The
-  key is unique: appending a record whose key is already stored is a no-op.
+  ``attack`` (str), ``trial`` (int) and ``role`` (str) plus its payload, and
+  the watermarking ``method`` that made it (absent in files written before
+  there were several methods: :data:`DEFAULT_METHOD`, ``"spheroidal"``). The
+  key is ``(mesh, attack, trial, role)`` for the default method, and the same
+  with the role written ``"<method>/<role>"`` for any other
+  (:func:`method_role`), so that the records of a spheroidal run keep their
+  keys and an old file reads as it did. The key is unique: appending a
+  record whose key is already stored is a no-op.
 * Each append writes one line, then ``flush`` and ``os.fsync``: a record that
   :meth:`RecordStore.append` returned from is on disk.
 * Non-finite floats (NaN, +-inf) are written as ``null`` (strict JSON, so that
@@ -32,9 +38,20 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["KEY_FIELDS", "RecordStore", "StoreError", "as_float", "as_float_array", "record_key"]
+__all__ = [
+    "DEFAULT_METHOD",
+    "KEY_FIELDS",
+    "RecordStore",
+    "StoreError",
+    "as_float",
+    "as_float_array",
+    "method_role",
+    "record_key",
+    "record_method",
+]
 
 KEY_FIELDS = ("mesh", "attack", "trial", "role")
+DEFAULT_METHOD = "spheroidal"
 
 Key = tuple[str, str, int, str]
 
@@ -43,14 +60,26 @@ class StoreError(ValueError):
     """The record file cannot be used (corrupt line, missing key field)."""
 
 
+def record_method(record: dict) -> str:
+    """The method of a record: its ``method`` field, :data:`DEFAULT_METHOD` when absent."""
+    return str(record.get("method") or DEFAULT_METHOD)
+
+
+def method_role(method: str, role: str) -> str:
+    """The role as it appears in a key: ``role`` for the default method, else
+    ``"<method>/<role>"``."""
+    return role if method == DEFAULT_METHOD else f"{method}/{role}"
+
+
 def record_key(record: dict) -> Key:
-    """``(mesh, attack, trial, role)`` of a record."""
+    """``(mesh, attack, trial, role)`` of a record (role namespaced by its method,
+    :func:`method_role`)."""
     try:
         return (
             str(record["mesh"]),
             str(record["attack"]),
             int(record["trial"]),
-            str(record["role"]),
+            method_role(record_method(record), str(record["role"])),
         )
     except KeyError as exc:
         raise StoreError(f"record lacks the key field {exc.args[0]!r}") from None

@@ -23,6 +23,11 @@ For each H0 sample against ``h1``:
   analytic Pfa (Gaussian model of App. C, each with its own sigma) is <= alpha.
   Were the model exact, the share would be alpha.
 
+Every method (:data:`jaxmark.evaluate.trials.METHODS`) has its own cells,
+from its own records (``method`` field; absent = ``"spheroidal"``); for a
+multi-bit baseline ``d_low`` is the bit correlation, and its cells also carry
+the bit error rate of the H1 detections (mean, max over the trials).
+
 Nothing here depends on timings, so two runs with the same records give the
 same summary, whatever order the records were written in.
 """
@@ -35,14 +40,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from jaxmark.evaluate.store import as_float, as_float_array
-from jaxmark.evaluate.trials import EMBEDDING, embed_role
+from jaxmark.evaluate.store import DEFAULT_METHOD, as_float, as_float_array, record_method
+from jaxmark.evaluate.trials import EMBEDDING, baseline_embed_role, embed_role
 
 __all__ = [
     "FAILED_D",
     "H0_SAMPLES",
     "PFA_LEVELS",
     "CellData",
+    "ber_summary",
     "cell_summary",
     "collect_cells",
     "embedding_summary",
@@ -76,6 +82,8 @@ class CellData:
     unmarked_log10_pfa: np.ndarray = field(default_factory=lambda: np.zeros(0))
     batch: np.ndarray = field(default_factory=lambda: np.zeros(0))
     batch_log10_pfa: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    h1_ber: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    method: str = DEFAULT_METHOD
 
     @property
     def full(self) -> np.ndarray:
@@ -91,9 +99,14 @@ class CellData:
 
 
 def collect_cells(
-    records: Iterable[dict], meshes: Sequence[str], attacks: Sequence[str], trials: int
+    records: Iterable[dict],
+    meshes: Sequence[str],
+    attacks: Sequence[str],
+    trials: int,
+    method: str = DEFAULT_METHOD,
 ) -> dict[tuple[str, str], CellData]:
-    """Gather the samples of every (mesh, attack) over trials 0..trials-1.
+    """Gather the samples of every (mesh, attack) over trials 0..trials-1, from the
+    records of ``method`` only.
 
     A trial enters a cell only when all four of its records (h1, h0_unmarked,
     h0_keys, h0_batch) are stored, so that a partial trial never biases one
@@ -101,14 +114,15 @@ def collect_cells(
     """
     index = {}
     for r in records:
-        index[(r["mesh"], r["attack"], int(r["trial"]), r["role"])] = r
+        if record_method(r) == method:
+            index[(r["mesh"], r["attack"], int(r["trial"]), r["role"])] = r
     cells = {}
     for mesh in meshes:
         for attack in attacks:
-            c = CellData(mesh, attack)
+            c = CellData(mesh, attack, method=method)
             parts: dict[str, list] = {k: [] for k in (
                 "h1", "h1_log10_pfa", "h1_d_high", "keys", "keys_log10_pfa", "unmarked",
-                "unmarked_log10_pfa", "batch", "batch_log10_pfa")}  # fmt: skip
+                "unmarked_log10_pfa", "batch", "batch_log10_pfa", "h1_ber")}  # fmt: skip
             for t in range(trials):
                 recs = [index.get((mesh, attack, t, role)) for role in
                         ("h1", "h0_unmarked", "h0_keys", "h0_batch")]  # fmt: skip
@@ -118,7 +132,8 @@ def collect_cells(
                 c.trials.append(t)
                 parts["h1"].append([as_float(h1["d_low"])])
                 parts["h1_log10_pfa"].append([as_float(h1["log10_pfa_low"])])
-                parts["h1_d_high"].append([as_float(h1["d_high"])])
+                parts["h1_d_high"].append([as_float(h1.get("d_high"))])
+                parts["h1_ber"].append([as_float(h1.get("ber"))])
                 parts["unmarked"].append([as_float(un["d_low"])])
                 parts["unmarked_log10_pfa"].append([as_float(un["log10_pfa_low"])])
                 parts["keys"].append(as_float_array(keys["d_low"]))
@@ -188,31 +203,53 @@ def sample_summary(h0: np.ndarray, h0_log10_pfa: np.ndarray, h1: np.ndarray) -> 
     return out
 
 
-def cell_summary(cell: CellData) -> dict:
-    """All figures of a cell: H1 moments, and :func:`sample_summary` for each H0 sample."""
+def ber_summary(ber: np.ndarray) -> dict:
+    """Bit error rate of the H1 detections of a cell: ``n``, ``n_failed`` (no
+    extraction: NaN), ``mean``, ``max`` over the finite values."""
+    f = _finite(np.asarray(ber, float))
+    return {
+        "n": int(np.size(ber)),
+        "n_failed": int(np.size(ber) - f.size),
+        "mean": float(f.mean()) if f.size else None,
+        "max": float(f.max()) if f.size else None,
+    }
+
+
+def cell_summary(cell: CellData, ber: bool = False) -> dict:
+    """All figures of a cell: H1 moments, and :func:`sample_summary` for each H0 sample;
+    with ``ber`` (multi-bit methods) also :func:`ber_summary` of the H1 detections."""
     h1 = _moments(cell.h1)
     lp = _finite(cell.h1_log10_pfa)
     h1["median_log10_pfa"] = float(np.median(lp)) if lp.size else None
-    return {
+    out = {
         "mesh": cell.mesh,
         "attack": cell.attack,
         "trials": len(cell.trials),
         "h1": h1,
         "h0": {name: sample_summary(*cell.sample(name), cell.h1) for name in H0_SAMPLES},
     }
+    if ber:
+        out["ber"] = ber_summary(cell.h1_ber)
+    return out
 
 
 def embedding_summary(
-    records: Iterable[dict], meshes: Sequence[str], strengths: Sequence[float], trials: int
+    records: Iterable[dict],
+    meshes: Sequence[str],
+    strengths: Sequence[float],
+    trials: int,
+    method: str = DEFAULT_METHOD,
 ) -> list[dict]:
-    """Per (mesh, c): the median, min and max MRMS over the embeddings of trials < ``trials``."""
+    """Per (mesh, c): the median, min and max MRMS over the embeddings of trials < ``trials``
+    (of ``method``; a baseline's strengths are its alphas)."""
+    role = embed_role if method == DEFAULT_METHOD else baseline_embed_role
     index = {(r["mesh"], r["role"], int(r["trial"])): r for r in records
-             if r["attack"] == EMBEDDING}  # fmt: skip
+             if r["attack"] == EMBEDDING and record_method(r) == method}  # fmt: skip
     out = []
     for mesh in meshes:
         for c in strengths:
-            vals = [as_float(index[(mesh, embed_role(c), t)]["mrms"])
-                    for t in range(trials) if (mesh, embed_role(c), t) in index]  # fmt: skip
+            vals = [as_float(index[(mesh, role(c), t)]["mrms"])
+                    for t in range(trials) if (mesh, role(c), t) in index]  # fmt: skip
             out.append({
                 "mesh": mesh, "strength": c, "n": len(vals),
                 "median_mrms": float(np.median(vals)) if vals else None,
@@ -222,14 +259,41 @@ def embedding_summary(
     return out
 
 
-def summarize(records, meshes, attacks, trials, strengths, mrms_trials) -> dict:
-    """Cells and embeddings of a run (JSON-ready, no timings)."""
+def summarize(
+    records,
+    meshes,
+    attacks,
+    trials,
+    strengths,
+    mrms_trials,
+    methods=(DEFAULT_METHOD,),
+    baseline_strengths=None,
+) -> dict:
+    """Cells and embeddings of a run (JSON-ready, no timings).
+
+    The spheroidal scheme's cells and embeddings are ``cells`` and ``embeddings``
+    (empty when it is not among ``methods``); when other methods are measured,
+    ``methods`` maps each of them to its own ``cells`` (with the BER) and
+    ``embeddings`` (at its alpha, ``baseline_strengths[method]``). A run of the
+    scheme alone gives exactly the summary it always gave.
+    """
     records = list(records)
-    cells = collect_cells(records, meshes, attacks, trials)
-    return {
-        "cells": [cell_summary(cells[(m, a)]) for m in meshes for a in attacks],
-        "embeddings": embedding_summary(records, meshes, strengths, mrms_trials),
-    }
+    out = {"cells": [], "embeddings": []}
+    if DEFAULT_METHOD in methods:
+        cells = collect_cells(records, meshes, attacks, trials)
+        out["cells"] = [cell_summary(cells[(m, a)]) for m in meshes for a in attacks]
+        out["embeddings"] = embedding_summary(records, meshes, strengths, mrms_trials)
+    others = [m for m in methods if m != DEFAULT_METHOD]
+    if others:
+        out["methods"] = {}
+        for method in others:
+            cells = collect_cells(records, meshes, attacks, trials, method)
+            alphas = (baseline_strengths or {}).get(method, ())
+            out["methods"][method] = {
+                "cells": [cell_summary(cells[(m, a)], ber=True) for m in meshes for a in attacks],
+                "embeddings": embedding_summary(records, meshes, alphas, trials, method),
+            }
+    return out
 
 
 def _median(vals) -> float | None:
@@ -237,17 +301,22 @@ def _median(vals) -> float | None:
     return float(np.median(vals)) if vals else None
 
 
-def timing_summary(records: Iterable[dict], main_strength: float) -> dict:
-    """Per mesh, medians of the measured seconds: embedding (all strengths, and the
-    main one), and per attack trial its parts (attack, prepare, right-key
-    detection, one wrong key, the batch H0, the unmarked detection) and total."""
+def timing_summary(
+    records: Iterable[dict], main_strength: float, method: str = DEFAULT_METHOD
+) -> dict:
+    """Per mesh, medians of the measured seconds of ``method``'s records: embedding (all
+    strengths, and the main one), and per attack trial its parts (attack, prepare,
+    right-key detection, one wrong key, the batch H0, the unmarked detection) and total."""
+    main_role = (embed_role if method == DEFAULT_METHOD else baseline_embed_role)(main_strength)
     by_mesh: dict[str, dict[str, list]] = {}
     for r in records:
+        if record_method(r) != method:
+            continue
         d = by_mesh.setdefault(r["mesh"], {})
         if r["attack"] == EMBEDDING:
             d.setdefault("embed_s", []).append(r.get("embed_s"))
             d.setdefault("mrms_s", []).append(r.get("mrms_s"))
-            if r["role"] == embed_role(main_strength):
+            if r["role"] == main_role:
                 d.setdefault("embed_main_s", []).append(r.get("embed_s"))
             continue
         role = r["role"]

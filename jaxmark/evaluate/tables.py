@@ -20,10 +20,15 @@ import math
 from collections.abc import Sequence
 
 __all__ = [
+    "METHOD_LABELS",
     "PAPER_ATTACK_LABELS",
+    "TABLE3_LABELS",
     "PAPER_MESHES",
     "PAPER_TABLE_I",
     "PAPER_TABLE_II",
+    "PAPER_TABLE_III",
+    "baseline_mrms_table",
+    "ber_table",
     "details_table",
     "format_log10",
     "format_value",
@@ -52,6 +57,23 @@ PAPER_ATTACK_LABELS = {
     "K": "K. H + E",
 }
 
+#: Row labels of the paper's Table III attacks (``jaxmark.evaluate.trials.TABLE3_ATTACKS``).
+TABLE3_LABELS = {
+    "table3_simplification_0.3": "Simpl. 0.3",
+    "table3_simplification_0.5": "Simpl. 0.5",
+    "table3_simplification_0.7": "Simpl. 0.7",
+    "table3_noise_0.1": "Noise 0.1%",
+    "table3_noise_0.2": "Noise 0.2%",
+    "table3_noise_0.3": "Noise 0.3%",
+}
+
+#: How the methods are named in the tables.
+METHOD_LABELS = {
+    "spheroidal": "jaxmark (oblate spheroidal harmonics)",
+    "cho-mean": "Cho et al. 2007, Method I (bin mean)",
+    "cho-variance": "Cho et al. 2007, Method II (bin variance)",
+}
+
 #: Table I: EER of D_L, by attack letter and mesh.
 PAPER_TABLE_I = {
     "A": {"horse": 1e-31, "igea": 1e-35, "bunny": 1e-29, "fandisk": 1e-21},
@@ -72,6 +94,17 @@ PAPER_TABLE_II = {
     0.003: {"horse": 6.5e-5, "igea": 1.8e-5, "bunny": 3.2e-5, "fandisk": 5.7e-5},
     0.006: {"horse": 1.2e-4, "igea": 2.7e-5, "bunny": 5.9e-5, "fandisk": 1.1e-4},
     0.01: {"horse": 2.2e-4, "igea": 5e-5, "bunny": 1.3e-4, "fandisk": 1.9e-4},
+}
+
+#: Table III (bunny, MRMS held at 0.41e-4): EER of Cho et al.'s Methods I and II (figures
+#: the paper copies from Cho et al. 2007) and of the paper's scheme, by attack.
+PAPER_TABLE_III = {
+    "table3_simplification_0.3": {"cho-mean": 1e-7, "cho-variance": 9e-13, "spheroidal": 2e-15},
+    "table3_simplification_0.5": {"cho-mean": 7e-5, "cho-variance": 3e-12, "spheroidal": 5e-13},
+    "table3_simplification_0.7": {"cho-mean": 3e-2, "cho-variance": 4e-8, "spheroidal": 7e-8},
+    "table3_noise_0.1": {"cho-mean": 9e-8, "cho-variance": 1e-10, "spheroidal": 3e-12},
+    "table3_noise_0.2": {"cho-mean": 4e-4, "cho-variance": 2e-7, "spheroidal": 1e-8},
+    "table3_noise_0.3": {"cho-mean": 4e-2, "cho-variance": 2e-2, "spheroidal": 8.3e-4},
 }
 
 DASH = "—"
@@ -124,20 +157,22 @@ def _heading(mesh: str) -> str:
 
 def _row_label(attack: str) -> str:
     letter = paper_letter(attack)
-    return PAPER_ATTACK_LABELS[letter] if letter else attack
+    return PAPER_ATTACK_LABELS[letter] if letter else TABLE3_LABELS.get(attack, attack)
 
 
 def _cells(summary: dict) -> dict:
     return {(c["mesh"], c["attack"]): c for c in summary["cells"]}
 
 
-def table_one(summary: dict, h0: str = "full") -> str:
+def table_one(summary: dict, h0: str = "full", paper: bool = True) -> str:
     """Table I: Gaussian-fit EER of D_L per attack (rows) and mesh (columns).
 
     ``h0``: which H0 sample (``"full"``, ``"keys"``, ``"unmarked"`` or
     ``"batch"``, see :mod:`jaxmark.evaluate.summary`). A cell is
-    ``ours (paper)``; a dagger marks a cell where some H1 detections failed
-    (D = NaN, left out of the fit; see the details table).
+    ``ours (paper)`` (``ours`` alone without ``paper``: the paper's Table I
+    figures are of its own scheme, not of a baseline); a dagger marks a cell
+    where some H1 detections failed (D = NaN, left out of the fit; see the
+    details table).
     """
     cells = _cells(summary)
     meshes = mesh_order(list(dict.fromkeys(c["mesh"] for c in summary["cells"])))
@@ -151,7 +186,7 @@ def table_one(summary: dict, h0: str = "full") -> str:
         row = [_row_label(a)]
         for m in meshes:
             c = cells.get((m, a))
-            paper = PAPER_TABLE_I[letter].get(m) if letter else None
+            fig = PAPER_TABLE_I[letter].get(m) if letter else None
             if c is None or c["trials"] == 0:
                 ours = DASH
             else:
@@ -159,7 +194,7 @@ def table_one(summary: dict, h0: str = "full") -> str:
                 ours = format_log10(s["log10_eer"])
                 if c["h1"]["n_failed"]:
                     ours += "†"
-            row.append(f"{ours} ({_paper(paper)})")
+            row.append(f"{ours} ({_paper(fig)})" if paper else ours)
         lines.append("| " + " | ".join(row) + " |")
     return "\n".join(lines)
 
@@ -181,6 +216,54 @@ def table_two(summary: dict) -> str:
             e = index.get((m, c))
             ours = DASH if e is None or not e["n"] else format_value(e["median_mrms"])
             row.append(f"{ours} ({_paper(paper_row.get(m))})")
+        lines.append("| " + " | ".join(row) + " |")
+    return "\n".join(lines)
+
+
+def ber_table(cells: list) -> str:
+    """Mean bit error rate of the H1 detections (over the trials) per attack (rows) and
+    mesh (columns), the largest in brackets; cells of a multi-bit method (``"ber"``)."""
+    index = {(c["mesh"], c["attack"]): c for c in cells}
+    meshes = mesh_order(list(dict.fromkeys(c["mesh"] for c in cells)))
+    attacks = list(dict.fromkeys(c["attack"] for c in cells))
+    lines = [
+        "| attack | " + " | ".join(_heading(m) for m in meshes) + " |",
+        "|---|" + "---|" * len(meshes),
+    ]
+    for a in attacks:
+        row = [_row_label(a)]
+        for m in meshes:
+            c = index.get((m, a))
+            b = None if c is None or not c["trials"] else c.get("ber")
+            if b is None or b["mean"] is None:
+                row.append(DASH)
+            else:
+                failed = f", {b['n_failed']} failed" if b["n_failed"] else ""
+                row.append(f"{b['mean']:.4f} (max {b['max']:.4f}{failed})")
+        lines.append("| " + " | ".join(row) + " |")
+    return "\n".join(lines)
+
+
+def baseline_mrms_table(embeddings: list) -> str:
+    """Median (min - max) MRMS of a baseline's embeddings per alpha (rows) and mesh."""
+    meshes = mesh_order(list(dict.fromkeys(e["mesh"] for e in embeddings)))
+    alphas = list(dict.fromkeys(e["strength"] for e in embeddings))
+    index = {(e["mesh"], e["strength"]): e for e in embeddings}
+    lines = [
+        "| alpha | " + " | ".join(_heading(m) for m in meshes) + " |",
+        "|---|" + "---|" * len(meshes),
+    ]
+    for a in alphas:
+        row = [f"{a:g}"]
+        for m in meshes:
+            e = index.get((m, a))
+            if e is None or not e["n"]:
+                row.append(DASH)
+            else:
+                row.append(
+                    f"{format_value(e['median_mrms'])} ({format_value(e['min_mrms'])} - "
+                    f"{format_value(e['max_mrms'])}, n = {e['n']})"
+                )
         lines.append("| " + " | ".join(row) + " |")
     return "\n".join(lines)
 

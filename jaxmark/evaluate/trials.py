@@ -34,11 +34,31 @@ Everything random is derived from the run seed and the record's key (mesh,
 attack, trial) by SHA-256 (:func:`derive_seed`), never from process state, so
 a job gives bit-identical records wherever and whenever it runs.
 
+Methods. Every job carries the watermarking method it measures
+(:data:`METHODS`): ``"spheroidal"`` (jaxmark's own scheme, the default, whose
+records keep the keys they always had) or a multi-bit baseline of
+:mod:`jaxmark.baselines` (``"cho-mean"``, ``"cho-variance"``: Cho, Prost and
+Jung 2007, Methods I and II), run by :func:`run_baseline_embed_job` and
+:func:`run_baseline_attack_job` through the same protocol: embed with the
+trial's key, attack with the trial's attack seed (the same seed as the
+spheroidal trial, so both methods meet the same attacked conditions), detect
+with the trial's key; H0 = the wrong keys on the attacked marked mesh, the
+right key on the attacked unmarked mesh, and the batch of B random payloads
+against the right key's extraction (:func:`jaxmark.baselines.log10_pfa_batch`).
+A baseline's detection statistic, stored as ``d_low`` so that the summary
+treats every method alike, is the correlation of the extracted and embedded
+bits (``2 matches / n - 1``, in [-1, 1]) and its ``log10_pfa_low`` the
+binomial tail; its records also carry the bit error rate ``ber``. The
+baseline's embedding record has the role ``"embed alpha=<alpha>"``
+(:func:`baseline_embed_role`).
+
 Trial keys are secrets ``"jaxmark-evaluate/<seed>/<mesh>/<trial>/<attempt>"``;
 ``attempt`` counts up from 0 past keys whose patches cannot all be placed on
 the original mesh (embedding refuses them with a PatchError), at most
 :data:`MAX_KEY_ATTEMPTS`. Wrong keys are raw threefry keys (no key
-derivation) from :func:`derive_seed`.
+derivation) from :func:`derive_seed`; a baseline derives its own key
+material from the same secrets (:func:`jaxmark.baselines.cho_key`, a stream
+independent of the scheme's).
 """
 
 from __future__ import annotations
@@ -51,10 +71,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from jaxmark.evaluate.store import DEFAULT_METHOD
 from jaxmark.scheme.params import Params
 
 __all__ = [
+    "DEFAULT_METHOD",
     "EMBEDDING",
+    "METHODS",
+    "TABLE3_ATTACKS",
     "H0_ROLES",
     "MAX_KEY_ATTEMPTS",
     "ROLES",
@@ -62,7 +86,9 @@ __all__ = [
     "EmbedJob",
     "Settings",
     "attack_preset",
+    "baseline_embed_role",
     "batch_log10_pfa",
+    "check_methods",
     "derive_seed",
     "embed_role",
     "params_from_dict",
@@ -70,6 +96,8 @@ __all__ = [
     "raw_key",
     "resolve_attacks",
     "run_attack_job",
+    "run_baseline_attack_job",
+    "run_baseline_embed_job",
     "run_embed_job",
     "run_job",
     "trial_secret",
@@ -80,6 +108,20 @@ EMBEDDING = "(embedding)"
 ROLES = ("h1", "h0_unmarked", "h0_keys", "h0_batch")
 H0_ROLES = ("h0_unmarked", "h0_keys", "h0_batch")
 MAX_KEY_ATTEMPTS = 8
+
+#: The methods ``jaxmark evaluate --method`` knows: the scheme and the baselines.
+METHODS = (DEFAULT_METHOD, "cho-mean", "cho-variance")
+
+
+def check_methods(methods) -> tuple[str, ...]:
+    """``methods`` as a tuple without repeats; ValueError for an unknown or empty list."""
+    out = tuple(dict.fromkeys(str(m).strip() for m in methods if str(m).strip()))
+    if not out:
+        raise ValueError("no method given")
+    bad = [m for m in out if m not in METHODS]
+    if bad:
+        raise ValueError(f"unknown method {bad[0]!r}; choose from {', '.join(METHODS)}")
+    return out
 
 
 # ---------------------------------------------------------------------------
@@ -159,22 +201,51 @@ def embed_role(strength: float) -> str:
     return f"embed c={strength:g}"
 
 
+def baseline_embed_role(alpha: float) -> str:
+    """The role of a baseline's embedding record at strength alpha: ``"embed alpha=0.05"``."""
+    return f"embed alpha={alpha:g}"
+
+
 # ---------------------------------------------------------------------------
 # Attacks
 # ---------------------------------------------------------------------------
 
 
+#: The attacks of the paper's Table III (its figures taken from Cho et al. 2007):
+#: quadric simplification removing 30, 50, 70 % of the vertices and the paper's
+#: uniform noise of 0.1, 0.2, 0.3 %, with no similarity after them (the baselines are
+#: similarity invariant; the comparison is of the attacks alone). As presets
+#: ``name -> (function, params)``.
+TABLE3_ATTACKS_SPEC = (
+    ("table3_simplification_0.3", "simplification", {"reduction": 0.3, "count": "vertices"}),
+    ("table3_simplification_0.5", "simplification", {"reduction": 0.5, "count": "vertices"}),
+    ("table3_simplification_0.7", "simplification", {"reduction": 0.7, "count": "vertices"}),
+    ("table3_noise_0.1", "uniform_noise", {"percent": 0.1}),
+    ("table3_noise_0.2", "uniform_noise", {"percent": 0.2}),
+    ("table3_noise_0.3", "uniform_noise", {"percent": 0.3}),
+)
+TABLE3_ATTACKS = tuple(name for name, _, _ in TABLE3_ATTACKS_SPEC)
+
+
+def _table3_presets() -> dict:
+    from jaxmark.attacks import ATTACKS
+
+    return {name: (ATTACKS[fn], dict(kw)) for name, fn, kw in TABLE3_ATTACKS_SPEC}
+
+
 def _presets() -> dict:
     from jaxmark.attacks import LIRIS_ATTACKS, PAPER_ATTACKS
 
-    return {**PAPER_ATTACKS, **LIRIS_ATTACKS}
+    return {**PAPER_ATTACKS, **LIRIS_ATTACKS, **_table3_presets()}
 
 
 def resolve_attacks(spec: str) -> tuple[str, ...]:
-    """Attack names from ``"paper"``, ``"liris"`` or a comma list of preset names.
+    """Attack names from ``"paper"``, ``"liris"``, ``"table3"`` or a comma list of
+    preset names.
 
     A single letter A..K stands for the paper's attack of that row of Table I
-    (``"A,B,E,H"``). Unknown names raise ValueError listing the known ones.
+    (``"A,B,E,H"``); ``table3`` is :data:`TABLE3_ATTACKS`. Unknown names raise
+    ValueError listing the known ones.
     """
     from jaxmark.attacks import LIRIS_ATTACKS, PAPER_ATTACKS
 
@@ -188,13 +259,15 @@ def resolve_attacks(spec: str) -> tuple[str, ...]:
             names = list(PAPER_ATTACKS)
         elif part == "liris":
             names = list(LIRIS_ATTACKS)
+        elif part == "table3":
+            names = list(TABLE3_ATTACKS)
         elif part in presets:
             names = [part]
         elif part.upper() in letters and len(part) == 1:
             names = [letters[part.upper()]]
         else:
             raise ValueError(
-                f"unknown attack {part!r}; give paper, liris, a letter A-K or one of: "
+                f"unknown attack {part!r}; give paper, liris, table3, a letter A-K or one of: "
                 + ", ".join(sorted(presets))
             )
         out.extend(n for n in names if n not in out)
@@ -218,7 +291,9 @@ class EmbedJob:
     """Embed trial ``trial``'s key into ``mesh`` at strength ``strength``.
 
     ``keep``: return the marked vertices (the main strength's embedding, which
-    the attack jobs use).
+    the attack jobs use). ``method``: :data:`METHODS`; for a baseline,
+    ``baseline`` is its :class:`jaxmark.baselines.BaselineMethod` and
+    ``strength`` its alpha.
     """
 
     mesh: str
@@ -226,9 +301,13 @@ class EmbedJob:
     strength: float
     settings: Settings
     keep: bool = False
+    method: str = DEFAULT_METHOD
+    baseline: object = None
 
     @property
     def label(self) -> str:
+        if self.method != DEFAULT_METHOD:
+            return f"{self.method} {self.mesh} trial {self.trial} embed alpha={self.strength:g}"
         return f"{self.mesh} trial {self.trial} embed c={self.strength:g}"
 
 
@@ -242,10 +321,13 @@ class AttackJob:
     key_attempt: int
     settings: Settings
     roles: tuple[str, ...] = ROLES
+    method: str = DEFAULT_METHOD
+    baseline: object = None
 
     @property
     def label(self) -> str:
-        return f"{self.mesh} trial {self.trial} {self.attack}"
+        head = "" if self.method == DEFAULT_METHOD else f"{self.method} "
+        return f"{head}{self.mesh} trial {self.trial} {self.attack}"
 
 
 def _mesh(vertices, faces):
@@ -296,6 +378,7 @@ def run_embed_job(job: EmbedJob, vertices: np.ndarray, faces: np.ndarray):
         "mesh": job.mesh,
         "attack": EMBEDDING,
         "trial": job.trial,
+        "method": DEFAULT_METHOD,
         "role": embed_role(job.strength),
         "strength": job.strength,
         "key_attempt": attempt,
@@ -374,7 +457,7 @@ def run_attack_job(job: AttackJob, vertices, faces, marked) -> list[dict]:
     fn, kw = attack_preset(job.attack)
     aseed = derive_seed(s.seed, job.mesh, job.attack, job.trial, "attack")
     faces = np.asarray(faces)
-    base = {"mesh": job.mesh, "attack": job.attack, "trial": job.trial}
+    base = {"mesh": job.mesh, "attack": job.attack, "trial": job.trial, "method": DEFAULT_METHOD}
     records = []
 
     t0 = time.perf_counter()
@@ -449,11 +532,174 @@ def run_attack_job(job: AttackJob, vertices, faces, marked) -> list[dict]:
     return records
 
 
+# ---------------------------------------------------------------------------
+# Baselines (multi-bit methods of jaxmark.baselines)
+# ---------------------------------------------------------------------------
+
+
+def _baseline(job):
+    if job.baseline is None:
+        from jaxmark.baselines import get_method
+
+        return get_method(job.method)
+    return job.baseline
+
+
+def run_baseline_embed_job(job: EmbedJob, vertices: np.ndarray, faces: np.ndarray):
+    """:func:`run_embed_job` for a baseline method: embed the trial's key (its default
+    payload, ``n_bits`` fair coins) at alpha ``job.strength``, measure the MRMS."""
+    import warnings
+
+    from jaxmark.baselines import ChoWarning, cho_key
+    from jaxmark.metrics import mrms
+
+    s = job.settings
+    method = _baseline(job).with_strength(job.strength)
+    mesh = _mesh(vertices, faces)
+    t0 = time.perf_counter()
+    key = cho_key(trial_secret(s.seed, job.mesh, job.trial, 0))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ChoWarning)
+        marked, trace = method.embed(mesh, key, return_trace=True)
+    embed_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    mv = np.asarray(marked.vertices)
+    m = mrms(
+        mesh.vertices,
+        mesh.faces,
+        mv,
+        mesh.faces,
+        n_samples=s.mrms_samples,
+        seed=derive_seed(s.seed, job.mesh, job.trial, "mrms"),
+    )
+    mrms_s = time.perf_counter() - t0
+    ref = np.asarray(mesh.vertices)
+    diag = float(np.linalg.norm(ref.max(0) - ref.min(0)))
+    record = {
+        "mesh": job.mesh,
+        "attack": EMBEDDING,
+        "trial": job.trial,
+        "method": job.method,
+        "role": baseline_embed_role(job.strength),
+        "strength": job.strength,
+        "key_attempt": 0,
+        "n_bits": method.params.n_bits,
+        "passes": trace.passes,
+        "converged": trace.converged,
+        "empty_bins": len(trace.empty_bins),
+        "unreached_bins": len(trace.unreached_bins),
+        "warnings": [str(w.message) for w in caught if issubclass(w.category, ChoWarning)],
+        "mrms": m,
+        "vertex_rms_rel": float(np.sqrt(((mv - ref) ** 2).sum(1).mean()) / diag),
+        "embed_s": embed_s,
+        "mrms_s": mrms_s,
+    }
+    return record, (mv if job.keep else None)
+
+
+_BASELINE_FIELDS = ("d_low", "log10_pfa_low", "n_matching", "n_bits", "ber", "watermarked",
+                    "threshold")  # fmt: skip
+
+
+def _baseline_fields(det) -> dict:
+    """Stored fields of a ChoDetection (``d_low`` = its correlation); None: failed."""
+    if det is None:
+        out = dict.fromkeys(_BASELINE_FIELDS, math.nan)
+        out.update(watermarked=False, n_matching=0)
+        return out
+    return {"d_low": det.correlation, "log10_pfa_low": det.log10_pfa,
+            "n_matching": det.n_matching, "n_bits": det.n_bits, "ber": det.ber,
+            "watermarked": det.watermarked, "threshold": det.threshold}  # fmt: skip
+
+
+def run_baseline_attack_job(job: AttackJob, vertices, faces, marked) -> list[dict]:
+    """:func:`run_attack_job` for a baseline method (see the module docstring).
+
+    A mesh whose norm histogram cannot be built (all norms equal, no face left)
+    gives a failed detection (``d_low`` NaN) with its error, as a PatchError does
+    for the scheme.
+    """
+    from jaxmark.baselines import cho_key, detection_from_bits, log10_pfa_batch
+
+    s = job.settings
+    method = _baseline(job)  # extraction does not depend on alpha
+    p = method.params
+    fn, kw = attack_preset(job.attack)
+    aseed = derive_seed(s.seed, job.mesh, job.attack, job.trial, "attack")
+    faces = np.asarray(faces)
+    base = {"mesh": job.mesh, "attack": job.attack, "trial": job.trial, "method": job.method}
+    records = []
+
+    t0 = time.perf_counter()
+    va, fa = fn(np.asarray(marked), faces, **kw, seed=aseed)
+    attack_s = time.perf_counter() - t0
+    attacked = _mesh(va, fa)
+    right = cho_key(trial_secret(s.seed, job.mesh, job.trial, job.key_attempt))
+    payload = right._streams(p.n_bits)[0]
+
+    t0 = time.perf_counter()
+    try:
+        ext, err = method.extract(attacked, right), None
+        det = detection_from_bits(ext.bits, payload, p.pfa)
+    except ValueError as exc:
+        ext, det, err = None, None, f"{type(exc).__name__}: {exc}"
+    detect_s = time.perf_counter() - t0
+
+    if "h1" in job.roles:
+        records.append({**base, "role": "h1", **_baseline_fields(det), "error": err,
+                        "n_vertices": len(va), "n_faces": len(fa), "attack_s": attack_s,
+                        "detect_s": detect_s})  # fmt: skip
+
+    if "h0_batch" in job.roles:
+        t0 = time.perf_counter()
+        if ext is None or s.h0_sequences == 0:
+            d_b, l_b = np.zeros(0), np.zeros(0)
+        else:
+            rng = np.random.default_rng(derive_seed(s.seed, job.mesh, job.attack, job.trial,
+                                                    job.method, "batch"))  # fmt: skip
+            payloads = rng.integers(0, 2, (s.h0_sequences, p.n_bits), dtype=np.uint8)
+            m_b, l_b = log10_pfa_batch(ext.bits, payloads)
+            d_b = (2.0 * m_b - p.n_bits) / p.n_bits
+        records.append({**base, "role": "h0_batch", "d_low": d_b, "log10_pfa_low": l_b,
+                        "n_sequences": s.h0_sequences, "error": err,
+                        "seconds": time.perf_counter() - t0})  # fmt: skip
+
+    if "h0_keys" in job.roles:
+        t0 = time.perf_counter()
+        keys = [raw_key(derive_seed(s.seed, job.mesh, job.attack, job.trial, "wrong", j))
+                for j in range(s.wrong_keys)]  # fmt: skip
+        try:
+            rows = [_baseline_fields(d) for d in method.detect_many(attacked, keys)]
+        except ValueError:
+            rows = [_baseline_fields(None) for _ in keys]
+        dt = time.perf_counter() - t0
+        lists = {k: [r[k] for r in rows] for k in ("d_low", "log10_pfa_low", "ber")}
+        records.append({**base, "role": "h0_keys", **lists,
+                        "false_detections": sum(bool(r["watermarked"]) for r in rows),
+                        "seconds": dt,
+                        "seconds_per_key": dt / max(s.wrong_keys, 1)})  # fmt: skip
+
+    if "h0_unmarked" in job.roles:
+        t0 = time.perf_counter()
+        vu, fu = fn(np.asarray(vertices), faces, **kw, seed=aseed)
+        try:
+            det_u, err_u = method.detect(_mesh(vu, fu), right), None
+        except ValueError as exc:
+            det_u, err_u = None, f"{type(exc).__name__}: {exc}"
+        records.append({**base, "role": "h0_unmarked", **_baseline_fields(det_u),
+                        "error": err_u, "seconds": time.perf_counter() - t0})  # fmt: skip
+    return records
+
+
 def run_job(job, vertices, faces, marked=None):
-    """Worker entry point: dispatch on the job's type; returns ``(records, marked_or_None)``."""
+    """Worker entry point: dispatch on the job's type and method; returns
+    ``(records, marked_or_None)``."""
+    baseline = getattr(job, "method", DEFAULT_METHOD) != DEFAULT_METHOD
     if isinstance(job, EmbedJob):
-        rec, mv = run_embed_job(job, vertices, faces)
+        fn = run_baseline_embed_job if baseline else run_embed_job
+        rec, mv = fn(job, vertices, faces)
         return [rec], mv
     if isinstance(job, AttackJob):
-        return run_attack_job(job, vertices, faces, marked), None
+        fn = run_baseline_attack_job if baseline else run_attack_job
+        return fn(job, vertices, faces, marked), None
     raise TypeError(f"not a job: {type(job).__name__}")
