@@ -144,8 +144,12 @@ class PatchMap(NamedTuple):
     matrix: np.ndarray
 
 
-def patch_map(chart, faces: np.ndarray, lift: sp.csr_matrix, n_max: int, width: float) -> PatchMap:
-    """Assemble the patch's B (see module docstring).
+def patch_map_reference(
+    chart, faces: np.ndarray, lift: sp.csr_matrix, n_max: int, width: float
+) -> PatchMap:
+    """Assemble the patch's B (see module docstring), the plain way: the basis at
+    every quadrature point, then a sparse interpolation matrix. The reference
+    that :func:`patch_map` is tested against.
 
     ``faces`` index the filled analysis mesh; ``lift`` (n_filled, n_real) maps the
     real vertices' values to the filled mesh (fan centres are loop means), and
@@ -179,4 +183,103 @@ def patch_map(chart, faces: np.ndarray, lift: sp.csr_matrix, n_max: int, width: 
     b = np.asarray((interp.T @ e).T) / (2 * np.pi)  # (r, c)
     mean_row = np.asarray(interp.T @ wk).ravel() / wk.sum()  # u_bar = mean_row @ u
     b0 = e.sum(axis=0) / (2 * np.pi)  # coefficients of the constant 1
+    return PatchMap(columns=columns, matrix=b - np.outer(b0, mean_row))
+
+
+FACE_CHUNK = 4096
+
+
+@partial(jax.jit, static_argnums=(2, 3))
+def corner_moments(xy, radius, n_max, width):
+    """Per face corner, the weighted basis moments of the face quadrature.
+
+    Args:
+        xy: (F, 3, 2) parameter-plane corners of F faces (padding faces: all zero).
+        radius: L_M.
+        n_max: N_H (static). width: the taper's share of L_M (static).
+
+    Returns:
+        (moments (F, 3, r), weights (F, 3)): for corner i of face f,
+        sum_k beta_ki w_fk e(q_fk) and sum_k beta_ki w_fk, with q_fk the rule's
+        points, beta their barycentric coordinates and w_fk = area * rule weight
+        * J(l) * taper(l) (zero from l >= L_M on). Summing a vertex's corners
+        gives its column of B; the seven points are visited one at a time so
+        that XLA fuses the basis, the weights and the accumulation into one pass
+        and never stores a per-point basis.
+    """
+    p0, p1, p2 = xy[:, 0], xy[:, 1], xy[:, 2]
+    a_xy = 0.5 * (
+        (p1[:, 0] - p0[:, 0]) * (p2[:, 1] - p0[:, 1])
+        - (p2[:, 0] - p0[:, 0]) * (p1[:, 1] - p0[:, 1])
+    )
+    r = len(analysed_indices(n_max))
+    points = jnp.asarray(RULE_POINTS)
+    weights = jnp.asarray(RULE_WEIGHTS)
+
+    def point(k, carry):
+        mom, wsum = carry
+        beta = points[k]
+        q = beta[0] * p0 + beta[1] * p1 + beta[2] * p2
+        lq = jnp.hypot(q[:, 0], q[:, 1])
+        xi = jnp.mod(jnp.arctan2(q[:, 1], q[:, 0]), 2 * np.pi)
+        x = 0.5 * np.pi * lq / radius
+        safe = jnp.where(x > 1e-8, x, 1.0)
+        sinc = jnp.where(x > 1e-8, jnp.sin(safe) / safe, 1.0 - x * x / 6.0)
+        jac = (0.5 * np.pi / radius) ** 2 * sinc
+        tp = jnp.clip((lq / radius - (1.0 - width)) / width, 0.0, 1.0)
+        tau = jnp.cos(0.5 * np.pi * tp) ** 2
+        w = jnp.where(lq < radius, a_xy * weights[k] * jac * tau, 0.0)
+        phi = 0.5 * np.pi * (1.0 - jnp.minimum(lq, radius) / radius)
+        e = analysed_basis(xi, phi, n_max) * w[:, None]  # (F, r)
+        return mom + beta[None, :, None] * e[:, None, :], wsum + beta[None, :] * w[:, None]
+
+    # Unrolled over the seven points (a Python loop): XLA then fuses each point's
+    # basis into the accumulation. lax.fori_loop halves the compile time (about
+    # 9 s against 18 s at load 7) but ran 1.8x slower (0.20 s against 0.11 s a
+    # chunk), and compilation happens once per process and N_H.
+    carry = (jnp.zeros((xy.shape[0], 3, r)), jnp.zeros((xy.shape[0], 3)))
+    for k in range(len(RULE_WEIGHTS)):
+        carry = point(k, carry)
+    mom, wsum = carry
+    return mom, wsum
+
+
+def patch_map(chart, faces: np.ndarray, lift: sp.csr_matrix, n_max: int, width: float) -> PatchMap:
+    """Assemble the patch's B (see module docstring).
+
+    ``faces`` index the filled analysis mesh; ``lift`` (n_filled, n_real) maps the
+    real vertices' values to the filled mesh (fan centres are loop means), and
+    B is returned over the real vertices. The quadrature runs in
+    :func:`corner_moments` over fixed-size chunks of ``FACE_CHUNK`` faces (one
+    compilation per N_H); it agrees with :func:`patch_map_reference` to rounding.
+    """
+    f = faces[chart.faces]
+    n_f = len(f)
+    n_pad = max(1, -(-n_f // FACE_CHUNK)) * FACE_CHUNK
+    xy = np.zeros((n_pad, 3, 2))
+    xy[:n_f] = chart.xy[f]
+    radius = float(chart.radius)
+    moms, wsums = [], []
+    for i in range(0, n_pad, FACE_CHUNK):
+        m, w = corner_moments(jnp.asarray(xy[i : i + FACE_CHUNK]), radius, n_max, float(width))
+        moms.append(m)
+        wsums.append(w)
+    mom = np.concatenate([np.asarray(m) for m in moms])[:n_f].reshape(3 * n_f, -1)
+    wsum = np.concatenate([np.asarray(w) for w in wsums])[:n_f].ravel()
+    # A corner counts (its vertex gets a column) when its face has a point inside L_M,
+    # as in the reference, where such a point's interpolation reaches all three corners.
+    live = np.repeat(np.asarray(wsum.reshape(n_f, 3).any(axis=1)), 3)
+    corners = f.ravel()
+    uniq, inv = np.unique(corners[live], return_inverse=True)
+    gather = sp.csr_matrix(
+        (np.ones(int(live.sum())), (inv, np.flatnonzero(live))), shape=(len(uniq), 3 * n_f)
+    )
+    b_local = gather @ mom  # (n_local, r): B's columns on the filled mesh
+    w_local = gather @ wsum  # (n_local,)
+    lift_local = lift[uniq].tocsc()  # (n_local, n_real)
+    columns = np.flatnonzero(lift_local.getnnz(axis=0))
+    lift_local = lift_local[:, columns]
+    b = np.asarray(lift_local.T @ b_local).T / (2 * np.pi)  # (r, c)
+    mean_row = np.asarray(lift_local.T @ w_local).ravel() / w_local.sum()
+    b0 = mom.sum(axis=0) / (2 * np.pi)
     return PatchMap(columns=columns, matrix=b - np.outer(b0, mean_row))

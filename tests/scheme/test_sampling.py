@@ -107,3 +107,35 @@ def test_analysed_basis_matches_real_harmonics(n_max):
     phi[:3] = [0.0, 0.5 * np.pi, 0.5 * np.pi - 1e-9]
     full = np.asarray(real_harmonics(lam, phi, n_max))[:, analysed_indices(n_max)]
     np.testing.assert_allclose(np.asarray(analysed_basis(lam, phi, n_max)), full, atol=1e-12)
+
+
+@pytest.mark.parametrize("holes", [False, True])
+def test_fused_patch_map_matches_reference_on_a_mesh(holes):
+    """The fused corner-moment kernel against the per-point reference, on real charts
+    of a procedural mesh (with holes: fan-filled, so the lift is not the identity)."""
+    import jaxmark
+    from jaxmark.mesh.procedural import bumpy_blob
+    from jaxmark.scheme.analysis import Analyzer
+    from jaxmark.scheme.layout import draw_candidates
+    from jaxmark.scheme.sampling import patch_map_reference
+
+    v, f = bumpy_blob(4)
+    if holes:  # drop the faces around two vertices: two holes
+        f = f[~np.isin(f, [0, 500]).any(axis=1)]
+    params = jaxmark.Params(n_patches=3, n_high=8)
+    an = Analyzer(len(v), f, params)
+    x = v[an.vertices]
+    pr = an.prepare(x)
+    cand = draw_candidates(jaxmark.key_streams("k"), params.n_candidates, 0.6, 0.9)
+    unit = np.sqrt(pr.areas.sum() / (np.pi * params.n_patches))
+    _, charts = an._place(pr, cand, unit)
+    assert len(charts) == 3
+    if holes:
+        assert an.fill.n_vertices > len(an.vertices)
+    for chart in charts:
+        fast = patch_map(chart, an.fill.faces, an.fill.lift, params.n_high, params.taper)
+        ref = patch_map_reference(chart, an.fill.faces, an.fill.lift, params.n_high, params.taper)
+        assert np.array_equal(fast.columns, ref.columns)
+        scale = np.abs(ref.matrix).max()
+        assert scale > 0
+        np.testing.assert_allclose(fast.matrix, ref.matrix, rtol=0, atol=1e-12 * scale)
