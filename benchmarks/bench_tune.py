@@ -120,7 +120,7 @@ def _embed(mesh, key, params, tuned=None):
     return marked, trace, time.perf_counter() - t0
 
 
-def phase_eer(mesh, params, args, out):
+def phase_eer(mesh, params, args, out, save=None):
     """Per key: embed with c = 0.01, tune for that key at the same realized MRMS proxy,
     embed with the tuned strengths; then the real attacks, H1 and H0."""
     import contextlib
@@ -138,6 +138,30 @@ def phase_eer(mesh, params, args, out):
     per = {lab: {"mrms": [], "embed_s": [], "raw": {n: ([], []) for n in names}}
            for lab in ("uniform", "tuned")}  # fmt: skip
     first = None
+    res["failures"] = []
+
+    def summarize():
+        """Gaussian-fit EER per attack from the H1 D_L (NaN = an attacked mesh that could
+        not be analysed, a miss, left out of the fit and counted) and the H0 batch."""
+        for lab in ("uniform", "tuned"):
+            attacks = {}
+            for name in names:
+                h1 = np.asarray(per[lab]["raw"][name][0], dtype=float)
+                h0 = np.concatenate([np.zeros(0), *per[lab]["raw"][name][1]])
+                h0 = h0[np.isfinite(h0)]
+                ok = h1[np.isfinite(h1)]
+                e = gaussian_eer(h0, ok) if len(ok) >= 2 and len(h0) >= 2 else None
+                attacks[name] = {
+                    "d_low": [None if not np.isfinite(x) else float(x) for x in h1],
+                    "n_failed": int((~np.isfinite(h1)).sum()),
+                    "h0_mean": float(h0.mean()) if len(h0) else None,
+                    "h0_std": float(h0.std(ddof=1)) if len(h0) > 1 else None,
+                    "log10_eer": None if e is None else float(e.log10_eer),
+                }
+            res[lab] = {"mrms": per[lab]["mrms"], "embed_s": per[lab]["embed_s"],
+                        "attacks": attacks}  # fmt: skip
+        out["eer"] = res
+
     i = 0
     while len(res["keys"]) < args.keys and i < args.keys + 4:
         key = f"{args.mesh}-eval-{i}"
@@ -160,31 +184,30 @@ def phase_eer(mesh, params, args, out):
             for name in names:
                 for s in range(args.seeds):
                     ctx = tun.applied() if tun is not None else contextlib.nullcontext()
-                    with ctx:
-                        det, d0 = _h1_h0(mk, key, params, PAPER_ATTACKS[name], 1000 * i + s,
-                                         args.h0, c_vec)  # fmt: skip
-                    per[lab]["raw"][name][0].append(det.d_low)
+                    try:
+                        with ctx:
+                            det, d0 = _h1_h0(mk, key, params, PAPER_ATTACKS[name],
+                                             1000 * i + s, args.h0, c_vec)  # fmt: skip
+                        d1 = det.d_low
+                    except ValueError as exc:  # the attacked mesh could not be analysed
+                        d1, d0 = float("nan"), np.zeros(0)
+                        res["failures"].append([key, lab, name, 1000 * i + s, str(exc)])
+                        _log(f"{key} {lab} {name} seed {1000 * i + s}: analysis failed: {exc}")
+                    per[lab]["raw"][name][0].append(d1)
                     per[lab]["raw"][name][1].append(d0)
             last = ", ".join(f"{n[:1]} {per[lab]['raw'][n][0][-1]:.3f}" for n in names)
             _log(f"{key} {lab}: MRMS {per[lab]['mrms'][-1]:.3e}, D_L {last}")
         if first is None:
             first = (mu[0], key)
-    for lab in ("uniform", "tuned"):
-        attacks = {}
-        for name in names:
-            h1 = np.asarray(per[lab]["raw"][name][0])
-            h0 = np.concatenate(per[lab]["raw"][name][1])
-            h0 = h0[np.isfinite(h0)]
-            e = gaussian_eer(h0, h1) if len(h1) >= 2 else None
-            attacks[name] = {"d_low": h1.tolist(), "h0_mean": float(h0.mean()),
-                             "h0_std": float(h0.std(ddof=1)),
-                             "log10_eer": None if e is None else float(e.log10_eer)}  # fmt: skip
-        res[lab] = {"mrms": per[lab]["mrms"], "embed_s": per[lab]["embed_s"], "attacks": attacks}
+        summarize()
+        if save is not None:  # keys done so far are kept if a later one fails
+            save()
+    summarize()
     for name in names:
         u, t = res["uniform"]["attacks"][name], res["tuned"]["attacks"][name]
-        _log(f"{name}: mean D_L {np.mean(u['d_low']):.4f} -> {np.mean(t['d_low']):.4f}, "
+        mu_, mt_ = (np.nanmean(np.array(x["d_low"], dtype=float)) for x in (u, t))
+        _log(f"{name}: mean D_L {mu_:.4f} -> {mt_:.4f}, "
              f"log10 EER {u['log10_eer']} -> {t['log10_eer']}")  # fmt: skip
-    out["eer"] = res
     return first
 
 
@@ -240,7 +263,7 @@ def main(argv=None) -> int:
         out_path.write_text(json.dumps(out, indent=1, default=float) + "\n")
 
     if "eer" in phases:
-        marked, key = phase_eer(mesh, params, args, out)
+        marked, key = phase_eer(mesh, params, args, out, save)
         save()
     if "adversarial" in phases:
         phase_adversarial(mesh, params, args, out, marked, key)
