@@ -118,12 +118,18 @@ class Analyzer:
         y = frame.apply(smooth)
         normals, areas = face_normals_areas(y, self.fill.faces)
         lam, phi, u = (np.asarray(a) for a in cartesian_to_jacobi(frame.apply(x), p.eps))
+        try:
+            geodesics = HeatGeodesics(y, self.fill.faces, p.heat_time)
+        except ValueError as exc:
+            # Seen on rare attacked meshes (slivers after simplification): no chart can
+            # be built, so no patch can be placed; detection reports that as a miss.
+            raise PatchError(f"no patch can be placed: {exc}") from exc
         return Prepared(
             frame=frame,
             smoothed=y,
             normals=normals,
             areas=areas,
-            geodesics=HeatGeodesics(y, self.fill.faces, p.heat_time),
+            geodesics=geodesics,
             rays=RayCaster(y, self.fill.faces),
             jacobi=(lam, phi, u),
         )

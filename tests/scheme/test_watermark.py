@@ -107,3 +107,16 @@ def test_analyzer_cache_is_keyed_by_connectivity_and_params(original, marked):
     cached = a1.analyze(x, streams)
     assert np.array_equal(fresh.coeffs, cached.coeffs)
     assert np.array_equal(fresh.patch_ids, cached.patch_ids)
+
+
+def test_failed_geodesic_precomputation_is_a_patch_error(marked, monkeypatch):
+    """An attacked mesh on which libigl's heat precomputation fails gets a PatchError
+    (no patch placed), which detection and the harness treat as a miss."""
+    from jaxmark.scheme import analysis
+
+    def failing(*args, **kwargs):
+        raise ValueError("heat-geodesic precomputation failed on this mesh: test")
+
+    monkeypatch.setattr(analysis, "HeatGeodesics", failing)
+    with pytest.raises(jaxmark.PatchError, match="no patch can be placed: heat-geodesic"):
+        detect(marked[0], KEY, PARAMS)
