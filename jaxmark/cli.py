@@ -57,6 +57,22 @@ def _params(args):
         value = getattr(args, name, None)
         if value is not None:
             changes[attr] = value
+    tuned_path = getattr(args, "tuned", None)
+    if tuned_path:
+        from jaxmark.tune.strengths import TunedStrengths
+
+        if changes.get("strength") is not None:
+            raise CLIError("--tuned and --strength both set the strengths; give one")
+        try:
+            tuned = TunedStrengths.load(tuned_path)
+        except FileNotFoundError:
+            raise CLIError(f"{tuned_path}: tuned-strengths file not found") from None
+        except (ValueError, TypeError, KeyError) as exc:
+            raise CLIError(f"{tuned_path}: not a tuned-strengths file ({exc})") from None
+        try:  # the base parameters saved with the strengths, then the options given
+            return tuned.params().replace(**changes)
+        except ValueError as exc:
+            raise CLIError(f"{tuned_path}: {exc}") from None
     return Params(**changes)
 
 
@@ -307,6 +323,7 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--patches", type=int, help="number of patches K (default 7)")
         p.add_argument("--n-low", type=int, help="N_L (default 5)")
         p.add_argument("--n-high", type=int, help="N_H (default 12)")
+        p.add_argument("--tuned", help="per-degree strengths from `jaxmark tune` (a JSON file)")
 
     p = sub.add_parser("embed", help="watermark a mesh")
     p.add_argument("input")
