@@ -134,6 +134,7 @@ def phase_eer(mesh, params, args, out, save=None):
     v, f = np.asarray(mesh.vertices), np.asarray(mesh.faces)
     names = args.attacks.split(",") if args.attacks else list(PAPER_ATTACKS)
     res = {"train_attacks": list(TRAIN_ATTACKS), "steps": args.steps, "worst": args.worst,
+           "match_mrms": args.match_mrms,
            "keys": [], "skipped_keys": [], "tuning": {}}  # fmt: skip
     per = {lab: {"mrms": [], "embed_s": [], "raw": {n: ([], []) for n in names}}
            for lab in ("uniform", "tuned")}  # fmt: skip
@@ -174,6 +175,21 @@ def phase_eer(mesh, params, args, out, save=None):
             continue
         tuned, info = _tune_for(mesh, key, params, args)
         mt = _embed(mesh, key, params, tuned)
+        if args.match_mrms:
+            # The tuner holds the MRMS proxy; the real (Metro) MRMS of the tuned embedding
+            # differs. Scale the tuned band so that it matches the uniform embedding's real
+            # MRMS (MRMS ~ linear in c), re-embed, and record both.
+            m_u = float(mrms(v, f, mu[0].vertices, f, n_samples=args.samples))
+            for _ in range(args.match_mrms):
+                m_t = float(mrms(v, f, mt[0].vertices, f, n_samples=args.samples))
+                factor = m_u / m_t
+                info.setdefault("mrms_matching", []).append(
+                    {"uniform": m_u, "tuned": m_t, "factor": factor})  # fmt: skip
+                tuned = tuned.scaled(factor)
+                mt = _embed(mesh, key, params, tuned)
+            info["strengths_by_degree_matched"] = list(tuned.strengths_by_degree)
+            _log(f"{key}: tuned strengths scaled to the uniform MRMS {m_u:.3e} "
+                 f"(factors {[round(x['factor'], 3) for x in info['mrms_matching']]})")  # fmt: skip
         res["keys"].append(key)
         res["tuning"][key] = info
         tuned.save(Path(args.out) / f"{args.mesh}_{key}_tuned.json")
@@ -240,6 +256,10 @@ def main(argv=None) -> int:
     p.add_argument("--adv-steps", type=int, default=40)
     p.add_argument("--rounds", type=int, default=5)
     p.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "tune"))
+    p.add_argument("--match-mrms", type=int, default=0, metavar="N",
+                   help="scale the tuned strengths N times so that the tuned embedding's "
+                        "real MRMS matches the uniform one's (0: compare at the tuner's "
+                        "proxy)")  # fmt: skip
     args = p.parse_args(argv)
     path = MESHES / FILES[args.mesh]
     if not path.exists():
