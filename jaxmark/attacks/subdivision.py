@@ -64,7 +64,13 @@ def _igl_subdivision(igl_fn, vertices, faces, iterations):
     if k == 0 or len(f) == 0:
         return v.copy(), f.copy()
     u, g = igl_fn(v, f, k)
-    return np.asarray(u, dtype=np.float64), np.asarray(g, dtype=np.int64)
+    u = np.array(u, dtype=np.float64)
+    # libigl keeps the n original vertices first; an unreferenced one has no neighbours
+    # and comes out NaN from Loop's averaging (1,113 such on the bunny): keep it as it was.
+    unref = np.ones(len(v), dtype=bool)
+    unref[f.ravel()] = False
+    u[: len(v)][unref] = v[unref]
+    return u, np.asarray(g, dtype=np.int64)
 
 
 def _sqrt3_once(v, f):

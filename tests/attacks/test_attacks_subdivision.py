@@ -93,3 +93,20 @@ def test_sqrt3_relaxation_and_boundary(open_cap, grid):
     w, h = sqrt3_subdivision(gv, gf, iterations=2)
     np.testing.assert_array_equal(w[:, 2], 0.0)
     assert len(h) == 9 * len(gf)
+
+
+@pytest.mark.parametrize("attack", [loop_subdivision, midpoint_subdivision, sqrt3_subdivision])
+def test_unreferenced_vertices_stay_finite_and_in_place(attack, small_sphere):
+    """An unreferenced vertex (the bunny has 1,113) has no neighbours: Loop's
+    averaging made it NaN; it is kept where it was, and the surface is unchanged."""
+    v, f = small_sphere
+    extra = np.array([[3.0, -2.0, 1.0], [0.5, 4.0, -1.0]])
+    v2 = np.vstack([v, extra])
+    u, g = attack(v2, f, iterations=1)
+    u_ref, g_ref = attack(v, f, iterations=1)
+    assert np.isfinite(u).all()
+    np.testing.assert_array_equal(u[len(v) : len(v) + 2], extra)
+    # The referenced part is the same subdivision, up to the shifted new-vertex indices.
+    np.testing.assert_allclose(u[: len(v)], u_ref[: len(v)], atol=1e-12)
+    np.testing.assert_allclose(u[len(v) + 2 :], u_ref[len(v) :], atol=1e-12)
+    assert len(g) == len(g_ref)
