@@ -26,12 +26,17 @@ def mesh_section(name: str, d: dict) -> list[str]:
     out += [
         f"Keys {', '.join(e['keys'])} ({n_h1} H1 detections per attack: keys x attack seeds); "
         f"skipped: {len(e['skipped_keys'])}; attacked meshes that could not be analysed: "
-        f"{len(e.get('failures', []))}. Tuner: {e['steps']} steps against "
+        f"{len(e.get('failures', []))}. Tuned strengths scaled to the uniform embedding's real "
+        f"MRMS: {'yes' if e.get('match_mrms') else 'no'}. Tuner: {e['steps']} steps against "
         f"{', '.join(e['train_attacks'])} (differentiable), worst-case weight {e['worst']}.",
         "",
         f"Median MRMS (Metro): uniform c = 0.01 {mu:.3e}, tuned {mt:.3e} "
-        f"(tuned / uniform {mt / mu:.2f}; the tuner holds the MRMS proxy of the uniform "
-        "embedding, the real MRMS came out lower).",
+        f"(tuned / uniform {mt / mu:.2f}"
+        + (
+            "; the tuned band was scaled to each key's uniform MRMS)."
+            if e.get("match_mrms")
+            else "; the tuner holds the MRMS proxy of the uniform embedding, not the real MRMS)."
+        ),
         "",
         "| attack (real, paper's) | mean D_L uniform | mean D_L tuned | EER uniform | EER tuned "
         "| EER factor (uniform / tuned) |",
@@ -63,7 +68,9 @@ def mesh_section(name: str, d: dict) -> list[str]:
     return out + [""]
 
 
-def main() -> int:
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    folder = Path(argv[0]) if argv else RESULTS
     lines = [
         "# Strength tuner and adversarial attacks, measured",
         "",
@@ -74,7 +81,7 @@ def main() -> int:
         "",
     ]
     for name in ("bunny", "fandisk"):
-        p = RESULTS / f"{name}.json"
+        p = folder / f"{name}.json"
         if p.exists():
             lines += mesh_section(name, json.loads(p.read_text()))
     sys.stdout.write("\n".join(lines))
