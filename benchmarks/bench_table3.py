@@ -46,7 +46,6 @@ when that file is absent the script says so and exits 0.
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import math
 import sys
@@ -63,11 +62,10 @@ STRENGTH_KEY = "jaxmark bench_table3 strength search"
 
 
 def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
+    """The mesh file's SHA-256, as the harness keys its runs (one implementation)."""
+    from jaxmark.evaluate.runner import _sha256 as sha256
+
+    return sha256(path)
 
 
 def _search_dict(search, seconds: float, **extra) -> dict:

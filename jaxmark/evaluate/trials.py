@@ -336,6 +336,28 @@ def _mesh(vertices, faces):
     return Mesh(vertices=np.asarray(vertices), faces=np.asarray(faces))
 
 
+def _embedding_distortion(mesh, marked, job):
+    """(marked vertices, Metro MRMS, its seconds, vertex RMS relative to the bounding-box
+    diagonal) of an embedding, the MRMS sampled with the trial's own seed."""
+    from jaxmark.metrics import mrms
+
+    s = job.settings
+    t0 = time.perf_counter()
+    mv = np.asarray(marked.vertices)
+    m = mrms(
+        mesh.vertices,
+        mesh.faces,
+        mv,
+        mesh.faces,
+        n_samples=s.mrms_samples,
+        seed=derive_seed(s.seed, job.mesh, job.trial, "mrms"),
+    )
+    mrms_s = time.perf_counter() - t0
+    ref = np.asarray(mesh.vertices)
+    diag = float(np.linalg.norm(ref.max(0) - ref.min(0)))
+    return mv, m, mrms_s, float(np.sqrt(((mv - ref) ** 2).sum(1).mean()) / diag)
+
+
 def run_embed_job(job: EmbedJob, vertices: np.ndarray, faces: np.ndarray):
     """Run an :class:`EmbedJob` on the original mesh ``vertices (n, 3)``, ``faces (m, 3)``.
 
@@ -344,7 +366,6 @@ def run_embed_job(job: EmbedJob, vertices: np.ndarray, faces: np.ndarray):
     :data:`MAX_KEY_ATTEMPTS` can be embedded.
     """
     from jaxmark import PatchError, embed
-    from jaxmark.metrics import mrms
 
     s = job.settings
     params = s.params.replace(strength=job.strength)
@@ -361,19 +382,7 @@ def run_embed_job(job: EmbedJob, vertices: np.ndarray, faces: np.ndarray):
     else:
         raise PatchError(f"{job.label}: none of {MAX_KEY_ATTEMPTS} keys could be embedded")
     embed_s = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    mv = np.asarray(marked.vertices)
-    m = mrms(
-        mesh.vertices,
-        mesh.faces,
-        mv,
-        mesh.faces,
-        n_samples=s.mrms_samples,
-        seed=derive_seed(s.seed, job.mesh, job.trial, "mrms"),
-    )
-    mrms_s = time.perf_counter() - t0
-    ref = np.asarray(mesh.vertices)
-    diag = float(np.linalg.norm(ref.max(0) - ref.min(0)))
+    mv, m, mrms_s, vrms = _embedding_distortion(mesh, marked, job)
     record = {
         "mesh": job.mesh,
         "attack": EMBEDDING,
@@ -386,7 +395,7 @@ def run_embed_job(job: EmbedJob, vertices: np.ndarray, faces: np.ndarray):
         "d_low": trace.d_low[-1],
         "d_high": trace.d_high[-1],
         "mrms": m,
-        "vertex_rms_rel": float(np.sqrt(((mv - ref) ** 2).sum(1).mean()) / diag),
+        "vertex_rms_rel": vrms,
         "embed_s": embed_s,
         "mrms_s": mrms_s,
     }
@@ -551,7 +560,6 @@ def run_baseline_embed_job(job: EmbedJob, vertices: np.ndarray, faces: np.ndarra
     import warnings
 
     from jaxmark.baselines import ChoWarning, cho_key
-    from jaxmark.metrics import mrms
 
     s = job.settings
     method = _baseline(job).with_strength(job.strength)
@@ -562,19 +570,7 @@ def run_baseline_embed_job(job: EmbedJob, vertices: np.ndarray, faces: np.ndarra
         warnings.simplefilter("always", ChoWarning)
         marked, trace = method.embed(mesh, key, return_trace=True)
     embed_s = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    mv = np.asarray(marked.vertices)
-    m = mrms(
-        mesh.vertices,
-        mesh.faces,
-        mv,
-        mesh.faces,
-        n_samples=s.mrms_samples,
-        seed=derive_seed(s.seed, job.mesh, job.trial, "mrms"),
-    )
-    mrms_s = time.perf_counter() - t0
-    ref = np.asarray(mesh.vertices)
-    diag = float(np.linalg.norm(ref.max(0) - ref.min(0)))
+    mv, m, mrms_s, vrms = _embedding_distortion(mesh, marked, job)
     record = {
         "mesh": job.mesh,
         "attack": EMBEDDING,
@@ -590,7 +586,7 @@ def run_baseline_embed_job(job: EmbedJob, vertices: np.ndarray, faces: np.ndarra
         "unreached_bins": len(trace.unreached_bins),
         "warnings": [str(w.message) for w in caught if issubclass(w.category, ChoWarning)],
         "mrms": m,
-        "vertex_rms_rel": float(np.sqrt(((mv - ref) ** 2).sum(1).mean()) / diag),
+        "vertex_rms_rel": vrms,
         "embed_s": embed_s,
         "mrms_s": mrms_s,
     }
