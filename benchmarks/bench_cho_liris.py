@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 import time
 from pathlib import Path
@@ -197,14 +196,7 @@ def report_markdown(report: dict) -> str:
 
 
 def write_outputs(out: Path, report: dict) -> list[Path]:
-    def clean(x):
-        if isinstance(x, dict):
-            return {k: clean(v) for k, v in x.items()}
-        if isinstance(x, (list, tuple)):
-            return [clean(v) for v in x]
-        if isinstance(x, float) and not math.isfinite(x):
-            return None
-        return x
+    from jaxmark.evaluate.store import _clean as clean  # JSON-ready: NaN -> None
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

@@ -47,7 +47,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 import time
 import warnings
@@ -455,14 +454,7 @@ def write_outputs(out: Path, report: dict) -> list[Path]:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
 
-    def clean(x):
-        if isinstance(x, dict):
-            return {k: clean(v) for k, v in x.items()}
-        if isinstance(x, (list, tuple)):
-            return [clean(v) for v in x]
-        if isinstance(x, float) and not math.isfinite(x):
-            return None
-        return x
+    from jaxmark.evaluate.store import _clean as clean  # JSON-ready: NaN -> None
 
     paths = [out / "table3.json", out / "table3.md"]
     paths[0].write_text(json.dumps(clean(report), indent=1) + "\n")
