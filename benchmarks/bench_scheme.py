@@ -83,7 +83,7 @@ def h0_full(mesh: Mesh, params: Params, n: int, offset: int) -> list[dict]:
     out = []
     for i in range(n):
         st = key_streams(f"wrong key {offset + i}")
-        a = an.analyze(x, st, require_all=False, prepared=pr)
+        a = an.analyze(x, st, require_all=False, prepared=pr, with_maps=False)
         d = detection_from_coeffs(a.coeffs, a.patch_ids, st, params)
         out.append(d.as_dict())
     return out
@@ -168,7 +168,8 @@ def run_mesh(name: str, args, tmp: Path) -> dict:
             print(label, json.dumps(res[f"h0_full_{label}"]), flush=True)
     if args.h0_sequences:
         an = Analyzer(mesh.n_vertices, np.asarray(first_marked.faces), params)
-        a = an.analyze(np.array(first_marked.vertices[an.vertices]), key_streams("bench key 0"))
+        xm = np.array(first_marked.vertices[an.vertices])
+        a = an.analyze(xm, key_streams("bench key 0"), with_maps=False)
         res["h0_batch_marked"] = h0_batch(a.coeffs, params, args.h0_sequences, 12345)
         print("batch", json.dumps(res["h0_batch_marked"]), flush=True)
     return res

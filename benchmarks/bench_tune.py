@@ -59,7 +59,7 @@ def _analyse_attacked(mesh, key, params, attack, seed):
     fn, kw = attack
     v, f = fn(np.asarray(mesh.vertices), np.asarray(mesh.faces), **kw, seed=seed)
     an = Analyzer(len(v), np.asarray(f), params)
-    a = an.analyze(np.asarray(v)[an.vertices], key_streams(key), require_all=False)
+    a = an.analyze(np.asarray(v)[an.vertices], key_streams(key), require_all=False, with_maps=False)
     return a.coeffs, a.patch_ids
 
 

@@ -63,14 +63,24 @@ def _igl_subdivision(igl_fn, vertices, faces, iterations):
     k = _check_iterations(iterations)
     if k == 0 or len(f) == 0:
         return v.copy(), f.copy()
-    u, g = igl_fn(v, f, k)
-    u = np.array(u, dtype=np.float64)
-    # libigl keeps the n original vertices first; an unreferenced one has no neighbours
-    # and comes out NaN from Loop's averaging (1,113 such on the bunny): keep it as it was.
-    unref = np.ones(len(v), dtype=bool)
-    unref[f.ravel()] = False
-    u[: len(v)][unref] = v[unref]
-    return u, np.asarray(g, dtype=np.int64)
+    # libigl reads out of bounds on unreferenced vertices (a segfault in most runs,
+    # NaN vertices in the others; the bunny has 1,113 of them): subdivide the
+    # referenced vertices only and keep the others where they are. libigl keeps
+    # the original vertices first, so the result keeps the file's n vertices first
+    # and appends the new ones.
+    used = np.zeros(len(v), dtype=bool)
+    used[f.ravel()] = True
+    ref = np.flatnonzero(used)
+    compact = np.full(len(v), -1, dtype=np.int64)
+    compact[ref] = np.arange(len(ref))
+    uc, gc = igl_fn(np.ascontiguousarray(v[ref]), compact[f], k)
+    uc = np.array(uc, dtype=np.float64)
+    gc = np.asarray(gc, dtype=np.int64)
+    n_new = len(uc) - len(ref)
+    u = np.concatenate([v, uc[len(ref) :]])
+    u[ref] = uc[: len(ref)]
+    back = np.concatenate([ref, len(v) + np.arange(n_new)])
+    return u, back[gc]
 
 
 def _sqrt3_once(v, f):

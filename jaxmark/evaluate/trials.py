@@ -483,7 +483,7 @@ def run_attack_job(job: AttackJob, vertices, faces, marked) -> list[dict]:
         prepare_s = time.perf_counter() - t0
         t0 = time.perf_counter()
         try:
-            a_right = an.analyze(x, right, require_all=False, prepared=pr)
+            a_right = an.analyze(x, right, require_all=False, prepared=pr, with_maps=False)
             det, err = detection_from_coeffs(a_right.coeffs, a_right.patch_ids, right, p), None
         except PatchError as exc:
             a_right, det, err = None, None, f"PatchError: {exc}"
@@ -517,7 +517,7 @@ def run_attack_job(job: AttackJob, vertices, faces, marked) -> list[dict]:
         for j in range(s.wrong_keys):
             st = wrong_key(s.seed, job.mesh, job.attack, job.trial, j)
             try:
-                a = an.analyze(x, st, require_all=False, prepared=pr)
+                a = an.analyze(x, st, require_all=False, prepared=pr, with_maps=False)
                 rows.append(_detection_fields(detection_from_coeffs(a.coeffs, a.patch_ids, st, p)))
             except PatchError:
                 rows.append(_detection_fields(None))

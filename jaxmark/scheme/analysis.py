@@ -29,7 +29,7 @@ from jaxmark.mesh.smoothing import Smoother
 from jaxmark.scheme.charts import build_chart
 from jaxmark.scheme.layout import RayCaster, draw_candidates
 from jaxmark.scheme.params import Params
-from jaxmark.scheme.sampling import PatchMap, analysed_indices, patch_map
+from jaxmark.scheme.sampling import PatchMap, analysed_indices, patch_coefficients, patch_map
 from jaxmark.spheroidal.coordinates import cartesian_to_jacobi
 from jaxmark.spheroidal.legendre import n_coefs
 
@@ -44,9 +44,11 @@ class Analysis(NamedTuple):
         radii: (K,) L_M of the accepted patches.
         centres: (K, 3) centres on the smoothed normalized mesh.
         coeffs: (K, (N_H+1)^2) coefficients; only n >= 1, n + m even are nonzero.
-        maps: per patch, the linear map from u to its coefficients.
+        maps: per patch, the linear map from u to its coefficients (None when the
+            analysis was run without them: see :meth:`Analyzer.with_maps`).
         jacobi: (lam, phi, u) of the analysed vertices, each (n,), in the frame.
         smoothed: (n_filled, 3) the smoothed normalized copy (filled mesh).
+        charts: the accepted patches' charts.
     """
 
     frame: Frame
@@ -57,6 +59,7 @@ class Analysis(NamedTuple):
     maps: list
     jacobi: tuple
     smoothed: np.ndarray
+    charts: tuple = ()
 
 
 PATCH_SCALES = (1.0, 0.85, 0.7)
@@ -181,14 +184,19 @@ class Analyzer:
         face, bary, _ = hit
         return bary @ pr.smoothed[self.fill.faces[face]]
 
-    def analyze(self, x, streams, require_all: bool = True, prepared=None) -> Analysis:
+    def analyze(
+        self, x, streams, require_all: bool = True, prepared=None, with_maps: bool = True
+    ) -> Analysis:
         """Analyse positions x (len(self.vertices), 3) with the key's streams.
 
         With ``require_all`` (embedding) fewer than K placeable patches is an
         error; without it (detection of a possibly attacked mesh) the patches
         that could be placed are used, each keeping its own watermark row.
         ``prepared`` (from :meth:`prepare` on the same x) lets many keys share
-        the key-independent work.
+        the key-independent work. The coefficients come from the reduced face
+        quadrature (:func:`patch_coefficients`) in either case; ``with_maps``
+        also assembles each patch's B (the embedder needs it, detection not),
+        which costs about five times as much.
         """
         p = self.params
         pr = self.prepare(x) if prepared is None else prepared
@@ -212,19 +220,32 @@ class Analyzer:
                 f"only {len(charts)} of {p.n_patches} patches could be placed on this mesh"
             )
         u = pr.jacobi[2]
-        maps: list[PatchMap] = []
+        u_filled = self.fill.lift @ u
         coeffs = np.zeros((len(charts), n_coefs(p.n_high)))
         for k, chart in enumerate(charts):
-            pm = patch_map(chart, self.fill.faces, self.fill.lift, p.n_high, p.taper)
-            maps.append(pm)
-            coeffs[k, self.rows] = pm.matrix @ u[pm.columns]
-        return Analysis(
+            coeffs[k, self.rows] = patch_coefficients(
+                chart, self.fill.faces, u_filled, p.n_high, p.taper
+            )
+        a = Analysis(
             frame=pr.frame,
             patch_ids=np.array(ids),
             radii=np.array([c.radius for c in charts]),
             centres=np.array([c.centre for c in charts]),
             coeffs=coeffs,
-            maps=maps,
+            maps=None,
             jacobi=pr.jacobi,
             smoothed=y,
+            charts=tuple(charts),
         )
+        return self.with_maps(a) if with_maps else a
+
+    def with_maps(self, a: Analysis) -> Analysis:
+        """``a`` with each patch's linear map B (coeffs[rows] = B @ u[columns])."""
+        if a.maps is not None:
+            return a
+        p = self.params
+        maps: list[PatchMap] = [
+            patch_map(chart, self.fill.faces, self.fill.lift, p.n_high, p.taper)
+            for chart in a.charts
+        ]
+        return a._replace(maps=maps)

@@ -16,9 +16,12 @@ embedding solves for the mesh whose blind analysis lands on the targets:
   Vertices move along their spheroidal height only (eq. 53), so the ratio of
   du to the synthesized difference is a smooth weight; displacement fades to
   zero at the patch border with the analysis taper;
-* loop: re-analyse (new smoothing, frame, geodesics, charts, B) and repeat,
+* loop: re-analyse (new smoothing, frame, geodesics, charts) and repeat,
   with Anderson acceleration of the fixed-point map, until the blind detector
-  itself reports D_L and D_H above ``params.target_ratio``. The iterate
+  itself reports D_L and D_H above ``params.target_ratio``. The step keeps B
+  and its factorized Gram matrix from the first analysis (a chord method:
+  B is rebuilt only when the iterate places a different set of patches), so
+  that an iteration costs one blind analysis and no more. The iterate
   returned is the best one seen, and its detection figures are those that
   ``detect`` will report on it.
 """
@@ -79,11 +82,11 @@ def closed_loop(analyzer: Analyzer, x0: np.ndarray, streams, verbose=None):
     """Embed into positions x0 (n, 3) of ``analyzer``'s vertices; returns (x, trace)."""
     p = analyzer.params
     rows = analyzer.rows
-    cvec = strengths(p)
     w_all = watermarks(streams, p)
     a = analyzer.analyze(x0, streams)
     mass = vertex_areas(a.frame.apply(x0), analyzer.faces)
     targets: dict[int, np.ndarray] = {}
+    cvec = strengths(p)
 
     def target_for(j, coeffs):
         if j not in targets:
@@ -95,13 +98,17 @@ def closed_loop(analyzer: Analyzer, x0: np.ndarray, streams, verbose=None):
     x = x0.copy()
     best = (-np.inf, x0)
     hist_x, hist_g = [], []
+    solver = None
     for it in range(p.max_iterations + 1):
         if it > 0:
-            a = analyzer.analyze(x, streams)
+            # Coefficients only: the step reuses B (and its factorized Gram matrix)
+            # from the last analysis that placed the same patches (a chord
+            # Gauss-Newton step; B moves little from one iterate to the next).
+            a = analyzer.analyze(x, streams, with_maps=False)
         stats = ratios(a.coeffs, w_all[a.patch_ids], p)
         score = min(float(stats.d_low), float(np.nan_to_num(stats.d_high, nan=1.0)))
         resid = np.stack(
-            [target_for(j, a.coeffs[k] if it else a.coeffs[k])[rows] - a.coeffs[k, rows]
+            [target_for(j, a.coeffs[k])[rows] - a.coeffs[k, rows]
              for k, j in enumerate(a.patch_ids)]
         )  # fmt: skip
         tmag = np.stack([np.abs(targets[j][rows]) for j in a.patch_ids])
@@ -120,7 +127,9 @@ def closed_loop(analyzer: Analyzer, x0: np.ndarray, streams, verbose=None):
         if score >= p.target_ratio or it == p.max_iterations:
             trace.rms_step.append(0.0)
             break
-        g, du = gauss_newton_step(a, resid, mass, len(rows), p.eps, x)
+        if solver is None or not np.array_equal(solver.patch_ids, a.patch_ids):
+            solver = GramSolver(analyzer.with_maps(a), mass, len(rows))
+        g, du = solver.step(a, resid, p.eps, x)
         trace.rms_step.append(float(np.sqrt(np.mean(du**2))))
         # Anderson acceleration (type II) of the fixed-point map x -> x + g(x).
         hist_x.append(x.copy())
@@ -136,43 +145,67 @@ def closed_loop(analyzer: Analyzer, x0: np.ndarray, streams, verbose=None):
     return best[1], trace
 
 
-def gauss_newton_step(a, resid, mass, n_rows, eps, x):
-    """The minimum-norm displacement (n, 3) that moves every patch's coefficients
-    by ``resid`` (K, n_rows) with the charts of analysis ``a`` frozen; also du.
+class GramSolver:
+    """The minimum-norm change of u (in the vertex-area metric ``mass``) that moves
+    every patch's coefficients by a given residual, with the patches' maps B of
+    one analysis: du = M^-1 B^T (B M^-1 B^T)^-1 r, the Gram matrix factorized once.
 
     The Gram matrix B M^-1 B^T is assembled block by block: block (k, l) only
     involves the vertices that patches k and l share, so patches that do not
     overlap contribute zero blocks and the cost is that of the K diagonal
     blocks rather than of one dense (K r) x n product.
     """
-    maps = a.maps
-    minv = [1.0 / mass[m.columns] for m in maps]
-    k_n = len(maps)
-    gram = np.zeros((k_n * n_rows, k_n * n_rows))
-    for k in range(k_n):
-        bk = maps[k].matrix
-        blk = slice(k * n_rows, (k + 1) * n_rows)
-        gram[blk, blk] = (bk * minv[k]) @ bk.T
-        for l in range(k + 1, k_n):
-            shared, ik, il = np.intersect1d(
-                maps[k].columns, maps[l].columns, assume_unique=True, return_indices=True
-            )
-            if len(shared) == 0:
-                continue
-            bl = maps[l].matrix
-            off = (bk[:, ik] / mass[shared]) @ bl[:, il].T
-            bll = slice(l * n_rows, (l + 1) * n_rows)
-            gram[blk, bll] = off
-            gram[bll, blk] = off.T
-    gram[np.diag_indices_from(gram)] += 1e-14 * np.trace(gram) / len(gram)
-    y = sla.cho_solve(sla.cho_factor(gram), resid.ravel())
-    du_full = np.zeros(len(x))
-    for k, m in enumerate(maps):
-        du_full[m.columns] += minv[k] * (m.matrix.T @ y[k * n_rows : (k + 1) * n_rows])
-    du_cols = np.unique(np.concatenate([m.columns for m in maps]))
-    du = du_full[du_cols]
-    lam, phi, u = (v[du_cols] for v in a.jacobi)
-    moved = a.frame.invert(np.asarray(jacobi_to_cartesian(lam, phi, u + du, eps)))
-    g = np.zeros_like(x)
-    g[du_cols] = moved - x[du_cols]
-    return g, du
+
+    def __init__(self, a, mass, n_rows):
+        maps = a.maps
+        self.patch_ids = np.array(a.patch_ids)
+        self.maps = maps
+        self.n_rows = n_rows
+        self.minv = [1.0 / mass[m.columns] for m in maps]
+        k_n = len(maps)
+        gram = np.zeros((k_n * n_rows, k_n * n_rows))
+        for k in range(k_n):
+            bk = maps[k].matrix
+            blk = slice(k * n_rows, (k + 1) * n_rows)
+            gram[blk, blk] = (bk * self.minv[k]) @ bk.T
+            for l in range(k + 1, k_n):
+                shared, ik, il = np.intersect1d(
+                    maps[k].columns, maps[l].columns, assume_unique=True, return_indices=True
+                )
+                if len(shared) == 0:
+                    continue
+                off = (bk[:, ik] / mass[shared]) @ maps[l].matrix[:, il].T
+                bll = slice(l * n_rows, (l + 1) * n_rows)
+                gram[blk, bll] = off
+                gram[bll, blk] = off.T
+        gram[np.diag_indices_from(gram)] += 1e-14 * np.trace(gram) / len(gram)
+        self.factor = sla.cho_factor(gram)
+        self.columns = np.unique(np.concatenate([m.columns for m in maps]))
+
+    def du(self, resid, n):
+        """du (n,) for a residual (K, n_rows)."""
+        y = sla.cho_solve(self.factor, resid.ravel())
+        du = np.zeros(n)
+        r = self.n_rows
+        for k, m in enumerate(self.maps):
+            du[m.columns] += self.minv[k] * (m.matrix.T @ y[k * r : (k + 1) * r])
+        return du
+
+    def step(self, a, resid, eps, x):
+        """The displacement (n, 3) of positions x along the spheroidal height of
+        analysis ``a`` (its frame and coordinates), and du on the moved vertices."""
+        du_full = self.du(resid, len(x))
+        cols = self.columns
+        lam, phi, u = a.jacobi
+        # The whole array goes through the transform (a fixed shape: no new
+        # compilation per iterate); only the patches' vertices take the result.
+        moved = a.frame.invert(np.asarray(jacobi_to_cartesian(lam, phi, u + du_full, eps)))
+        g = np.zeros_like(x)
+        g[cols] = moved[cols] - x[cols]
+        return g, du_full[cols]
+
+
+def gauss_newton_step(a, resid, mass, n_rows, eps, x):
+    """One minimum-norm step (n, 3) with the charts of analysis ``a`` (with maps)
+    frozen, and du on the moved vertices; see :class:`GramSolver`."""
+    return GramSolver(a, mass, n_rows).step(a, resid, eps, x)

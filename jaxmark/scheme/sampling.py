@@ -244,6 +244,162 @@ def corner_moments(xy, radius, n_max, width):
     return mom, wsum
 
 
+COEF_CHUNK = 4096
+
+
+def _shifted_legendre(x, n_terms):
+    """P_0..P_{n_terms-1} at x (Bonnet's recursion), stacked on the last axis."""
+    out = [jnp.ones_like(x), x]
+    for j in range(1, n_terms - 1):
+        out.append(((2 * j + 1) * x * out[j] - j * out[j - 1]) / (j + 1))
+    return jnp.stack(out[:n_terms], axis=-1)
+
+
+def _factor_tables(n_max: int):
+    """The factorized basis: e_nm(lam, phi) = Q_nk(t) s^k trig(k lam), k = |m|,
+    t = sin(phi), s = cos(phi), with Q_nk even in t; Q_nk(t) = sum_j C[j, i]
+    P_j(2 t^2 - 1) (shifted Legendre polynomials of t^2, well conditioned on
+    [0, 1]). Returns C (n_max // 2 + 1, r) and, per analysed coefficient i, the
+    column of (s^k cos k lam, s^k sin k lam) it takes (in the order
+    [cos 0, cos 1, sin 1, ..., cos n_max, sin n_max])."""
+    n, m = degrees_orders(n_max)
+    rows = analysed_indices(n_max)
+    # Q_nk obeys the recursion of Pbar_n^k in n (its coefficients do not involve s)
+    # from the seed Q_kk = prod of the sectoral factors: evaluate it on Chebyshev
+    # nodes of t in (-1, 1) and fit exactly (a polynomial of degree <= 12).
+    t = np.cos(np.pi * (np.arange(64) + 0.5) / 64)
+    q = {}
+    seed = np.ones_like(t)
+    for k in range(n_max + 1):
+        if k > 0:
+            seed = seed * (np.sqrt(3.0) if k == 1 else np.sqrt((2 * k + 1) / (2 * k)))
+        q[(k, k)] = seed
+        if k + 1 <= n_max:
+            q[(k + 1, k)] = np.sqrt(2 * k + 3) * t * seed
+        for nn in range(k + 2, n_max + 1):
+            a = np.sqrt((4 * nn * nn - 1) / (nn * nn - k * k))
+            b = np.sqrt(((nn - 1) ** 2 - k * k) * (2 * nn + 1) / ((nn * nn - k * k) * (2 * nn - 3)))
+            q[(nn, k)] = a * t * q[(nn - 1, k)] - b * q[(nn - 2, k)]
+    k = np.abs(m[rows])
+    vals = np.stack([q[(int(nn), int(kk))] for nn, kk in zip(n[rows], k, strict=True)], axis=1)
+    # Q_nk is even in t, of degree n - k <= n_max: n_max // 2 + 1 terms in t^2.
+    basis = np.polynomial.legendre.legvander(2 * t * t - 1, n_max // 2)  # (64, n_max // 2 + 1)
+    coef, *_ = np.linalg.lstsq(basis, vals, rcond=None)
+    trig_col = np.where(m[rows] >= 0, 2 * k - (k > 0), 2 * k)
+    return coef, trig_col
+
+
+_TABLES: dict = {}
+
+
+def factor_tables(n_max: int):
+    """Cached :func:`_factor_tables`."""
+    if n_max not in _TABLES:
+        _TABLES[n_max] = _factor_tables(n_max)
+    return _TABLES[n_max]
+
+
+def _rule_point(beta, p0, p1, p2, a_xy, weight, radius, width, n_even, n_max):
+    """One quadrature point per face: its weight w (F,) and the factorized basis
+    there, P_j(2 t^2 - 1) (F, n_even) and s^k (cos, sin)(k lam) (F, 2 n_max + 1)."""
+    q = beta[0] * p0 + beta[1] * p1 + beta[2] * p2
+    lq = jnp.hypot(q[:, 0], q[:, 1])
+    x = 0.5 * np.pi * lq / radius
+    safe = jnp.where(x > 1e-8, x, 1.0)
+    sinc = jnp.where(x > 1e-8, jnp.sin(safe) / safe, 1.0 - x * x / 6.0)
+    jac = (0.5 * np.pi / radius) ** 2 * sinc
+    tp = jnp.clip((lq / radius - (1.0 - width)) / width, 0.0, 1.0)
+    tau = jnp.cos(0.5 * np.pi * tp) ** 2
+    w = jnp.where(lq < radius, a_xy * weight * jac * tau, 0.0)
+    # phi = pi/2 (1 - l/L): t = sin(phi) = cos(x), s = cos(phi) = sin(x); lam = xi.
+    xc = jnp.minimum(x, 0.5 * np.pi)
+    t, s = jnp.cos(xc), jnp.sin(xc)
+    lsafe = jnp.where(lq > 0, lq, 1.0)
+    c1 = jnp.where(lq > 0, q[:, 0] / lsafe, 1.0)
+    s1 = jnp.where(lq > 0, q[:, 1] / lsafe, 0.0)
+    zr, zi = s * c1, s * s1  # s e^{i lam}
+    re, im = jnp.ones_like(s), jnp.zeros_like(s)
+    cols = [re]
+    for _ in range(n_max):
+        re, im = re * zr - im * zi, re * zi + im * zr
+        cols += [re, im]
+    g = jnp.stack(cols, axis=-1)
+    pj = _shifted_legendre(2 * t * t - 1, n_even)
+    return w, pj, g
+
+
+@partial(jax.jit, static_argnums=(5, 6))
+def face_sums(xy, uc, radius, coef, trig_col, n_max, width):
+    """The face quadrature of one chunk of faces, reduced to the sums that give
+    the coefficients directly (detection needs no B).
+
+    The basis is factorized (see :func:`_factor_tables`), so that the sum over
+    the chunk's quadrature points is one small matrix product per rule point,
+    sum_q a_q P_j(2 t_q^2 - 1) g_c(q) (7 x 2 by 25), rather than r = 91 basis
+    values per point; the r coefficients are contracted from it at the end.
+
+    Args:
+        xy: (F, 3, 2) parameter-plane corners (padding faces: all zero).
+        uc: (F, 3) u at the corners.
+        radius: L_M. coef, trig_col: :func:`factor_tables` of n_max.
+        n_max (static): N_H. width (static): the taper's share of L_M.
+
+    Returns:
+        (s_eu (r,), s_e (r,), s_wu (), s_w ()): sum_q w e(q) u(q), sum_q w e(q),
+        sum_q w u(q) and sum_q w over the chunk's quadrature points q, with w as
+        in :func:`corner_moments` and u linear in each face; the coefficients are
+        (s_eu - s_e s_wu / s_w) / 2 pi summed over chunks, which is B @ u.
+    """
+    p0, p1, p2 = xy[:, 0], xy[:, 1], xy[:, 2]
+    a_xy = 0.5 * (
+        (p1[:, 0] - p0[:, 0]) * (p2[:, 1] - p0[:, 1])
+        - (p2[:, 0] - p0[:, 0]) * (p1[:, 1] - p0[:, 1])
+    )
+    n_even = coef.shape[0]
+    mom = jnp.zeros((2 * n_even, 2 * n_max + 1))
+    s_wu, s_w = jnp.zeros(()), jnp.zeros(())
+    for k in range(len(RULE_WEIGHTS)):
+        beta = RULE_POINTS[k]
+        uq = beta[0] * uc[:, 0] + beta[1] * uc[:, 1] + beta[2] * uc[:, 2]
+        w, pj, g = _rule_point(beta, p0, p1, p2, a_xy, RULE_WEIGHTS[k], radius, width, n_even,
+                               n_max)  # fmt: skip
+        a = jnp.concatenate([pj * (w * uq)[:, None], pj * w[:, None]], axis=1)  # (F, 14)
+        mom = mom + a.T @ g
+        s_wu = s_wu + w @ uq
+        s_w = s_w + w.sum()
+    s_eu = jnp.sum(coef * mom[:n_even, trig_col], axis=0)
+    s_e = jnp.sum(coef * mom[n_even:, trig_col], axis=0)
+    return s_eu, s_e, s_wu, s_w
+
+
+def patch_coefficients(
+    chart, faces: np.ndarray, u_filled: np.ndarray, n_max: int, width: float
+) -> np.ndarray:
+    """The patch's analysed coefficients (r,), B @ u without forming B.
+
+    ``u_filled`` is u on the filled analysis mesh (``lift @ u``). The same
+    quadrature as :func:`patch_map` (a test holds the two together), reduced
+    on the fly over chunks of ``COEF_CHUNK`` faces; the chunks' sums are added
+    in a fixed order, so the result is reproducible bit for bit.
+    """
+    f = faces[chart.faces]
+    n_f = len(f)
+    n_pad = max(1, -(-n_f // COEF_CHUNK)) * COEF_CHUNK
+    xy = np.zeros((n_pad, 3, 2))
+    xy[:n_f] = chart.xy[f]
+    uc = np.zeros((n_pad, 3))
+    uc[:n_f] = u_filled[f]
+    radius = float(chart.radius)
+    coef, trig_col = (jnp.asarray(t) for t in factor_tables(n_max))
+    parts = [
+        face_sums(jnp.asarray(xy[i : i + COEF_CHUNK]), jnp.asarray(uc[i : i + COEF_CHUNK]),
+                  radius, coef, trig_col, n_max, float(width))
+        for i in range(0, n_pad, COEF_CHUNK)
+    ]  # fmt: skip
+    s_eu, s_e, s_wu, s_w = (sum(np.asarray(p[j]) for p in parts) for j in range(4))
+    return (s_eu - s_e * (s_wu / s_w)) / (2 * np.pi)
+
+
 def patch_map(chart, faces: np.ndarray, lift: sp.csr_matrix, n_max: int, width: float) -> PatchMap:
     """Assemble the patch's B (see module docstring).
 

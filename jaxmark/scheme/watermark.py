@@ -176,7 +176,9 @@ def detect(mesh: Mesh, key, params: Params | None = None) -> Detection:
     params = Params() if params is None else params
     streams = _streams(key)
     analyzer = analyzer_for(mesh.n_vertices, mesh.faces, params)
-    a = analyzer.analyze(np.array(mesh.vertices[analyzer.vertices]), streams, require_all=False)
+    a = analyzer.analyze(
+        np.array(mesh.vertices[analyzer.vertices]), streams, require_all=False, with_maps=False
+    )
     return detection_from_coeffs(a.coeffs, a.patch_ids, streams, params)
 
 

@@ -139,3 +139,58 @@ def test_fused_patch_map_matches_reference_on_a_mesh(holes):
         scale = np.abs(ref.matrix).max()
         assert scale > 0
         np.testing.assert_allclose(fast.matrix, ref.matrix, rtol=0, atol=1e-12 * scale)
+
+
+@pytest.mark.parametrize("n_max", [1, 2, 5, 12, 16])
+def test_factorized_basis_matches_recursion(n_max):
+    """e_nm = Q_nk(t) s^k trig(k lam) with Q_nk from the fitted shifted-Legendre
+    table, against the (n, m) recursion, up to the poles of phi."""
+    import jax.numpy as jnp
+
+    from jaxmark.scheme.sampling import _shifted_legendre, analysed_basis, factor_tables
+
+    coef, trig_col = factor_tables(n_max)
+    rng = np.random.default_rng(n_max)
+    lam = rng.uniform(0, 2 * np.pi, 400)
+    phi = rng.uniform(0, 0.5 * np.pi, 400)
+    phi[:3] = [0.0, 0.5 * np.pi, 0.5 * np.pi - 1e-9]
+    t, s = np.sin(phi), np.cos(phi)
+    g = [np.ones_like(s)]
+    for k in range(1, n_max + 1):
+        g += [s**k * np.cos(k * lam), s**k * np.sin(k * lam)]
+    g = np.stack(g, 1)
+    pj = np.asarray(_shifted_legendre(jnp.asarray(2 * t * t - 1), coef.shape[0]))
+    ref = np.asarray(analysed_basis(jnp.asarray(lam), jnp.asarray(phi), n_max))
+    # Relative to the largest value (about sqrt(2 n_max + 1) and more for the sectoral terms).
+    scale = np.abs(ref).max()
+    np.testing.assert_allclose((pj @ coef) * g[:, trig_col], ref, rtol=0, atol=3e-13 * scale)
+
+
+@pytest.mark.parametrize("holes", [False, True])
+def test_reduced_coefficients_match_patch_map(holes):
+    """The detector's reduced quadrature (no B) gives B @ u, on real charts."""
+    import jaxmark
+    from jaxmark.mesh.procedural import bumpy_blob
+    from jaxmark.scheme.analysis import Analyzer
+    from jaxmark.scheme.sampling import patch_coefficients
+
+    v, f = bumpy_blob(4)
+    if holes:
+        f = f[~np.isin(f, [0, 500]).any(axis=1)]
+    params = jaxmark.Params(n_patches=3, n_high=8)
+    an = Analyzer(len(v), f, params)
+    x = v[an.vertices]
+    a = an.analyze(x, jaxmark.key_streams("k"))
+    u = a.jacobi[2]
+    u_filled = an.fill.lift @ u
+    for chart, pm in zip(a.charts, a.maps, strict=True):
+        via_b = pm.matrix @ u[pm.columns]
+        direct = patch_coefficients(chart, an.fill.faces, u_filled, params.n_high, params.taper)
+        assert np.abs(via_b).max() > 1e-3
+        np.testing.assert_allclose(direct, via_b, rtol=0, atol=1e-12 * np.abs(via_b).max())
+    # Without maps: the same coefficients, bit for bit, and no B.
+    b = an.analyze(x, jaxmark.key_streams("k"), with_maps=False)
+    assert b.maps is None
+    assert np.array_equal(b.coeffs, a.coeffs)
+    assert np.array_equal(b.patch_ids, a.patch_ids)
+    assert an.with_maps(b).maps[0].matrix.shape == a.maps[0].matrix.shape
