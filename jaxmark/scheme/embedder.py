@@ -20,8 +20,9 @@ embedding solves for the mesh whose blind analysis lands on the targets:
   with Anderson acceleration of the fixed-point map, until the blind detector
   itself reports D_L and D_H above ``params.target_ratio``. The step keeps B
   and its factorized Gram matrix from the first analysis (a chord method:
-  B is rebuilt only when the iterate places a different set of patches), so
-  that an iteration costs one blind analysis and no more. The iterate
+  B is rebuilt only when the iterate places a different set of patches or
+  the last step lost ground), so that an iteration costs one blind analysis
+  and no more. The iterate
   returned is the best one seen, and its detection figures are those that
   ``detect`` will report on it.
 """
@@ -99,6 +100,7 @@ def closed_loop(analyzer: Analyzer, x0: np.ndarray, streams, verbose=None):
     best = (-np.inf, x0)
     hist_x, hist_g = [], []
     solver = None
+    last_score = -np.inf
     for it in range(p.max_iterations + 1):
         if it > 0:
             # Coefficients only: the step reuses B (and its factorized Gram matrix)
@@ -127,8 +129,12 @@ def closed_loop(analyzer: Analyzer, x0: np.ndarray, streams, verbose=None):
         if score >= p.target_ratio or it == p.max_iterations:
             trace.rms_step.append(0.0)
             break
-        if solver is None or not np.array_equal(solver.patch_ids, a.patch_ids):
+        # B is rebuilt when the patches differ from the solver's, and when the last
+        # step lost ground (the chord has drifted too far from this iterate).
+        stale = solver is not None and len(trace.d_low) > 1 and score < last_score
+        if solver is None or stale or not np.array_equal(solver.patch_ids, a.patch_ids):
             solver = GramSolver(analyzer.with_maps(a), mass, len(rows))
+        last_score = score
         g, du = solver.step(a, resid, p.eps, x)
         trace.rms_step.append(float(np.sqrt(np.mean(du**2))))
         # Anderson acceleration (type II) of the fixed-point map x -> x + g(x).
