@@ -189,6 +189,19 @@ def patch_map_reference(
 FACE_CHUNK = 4096
 
 
+def _point_weight(q, a_xy, weight, radius, width):
+    """At one rule point q (F, 2) of every face: l = |q|, x = pi l / 2 L_M and the
+    quadrature weight w = area * rule weight * J(l) * taper(l), zero from l >= L_M on."""
+    lq = jnp.hypot(q[:, 0], q[:, 1])
+    x = 0.5 * np.pi * lq / radius
+    safe = jnp.where(x > 1e-8, x, 1.0)
+    sinc = jnp.where(x > 1e-8, jnp.sin(safe) / safe, 1.0 - x * x / 6.0)
+    jac = (0.5 * np.pi / radius) ** 2 * sinc
+    tp = jnp.clip((lq / radius - (1.0 - width)) / width, 0.0, 1.0)
+    tau = jnp.cos(0.5 * np.pi * tp) ** 2
+    return lq, x, jnp.where(lq < radius, a_xy * weight * jac * tau, 0.0)
+
+
 @partial(jax.jit, static_argnums=(2, 3))
 def corner_moments(xy, radius, n_max, width):
     """Per face corner, the weighted basis moments of the face quadrature.
@@ -220,15 +233,8 @@ def corner_moments(xy, radius, n_max, width):
         mom, wsum = carry
         beta = points[k]
         q = beta[0] * p0 + beta[1] * p1 + beta[2] * p2
-        lq = jnp.hypot(q[:, 0], q[:, 1])
         xi = jnp.mod(jnp.arctan2(q[:, 1], q[:, 0]), 2 * np.pi)
-        x = 0.5 * np.pi * lq / radius
-        safe = jnp.where(x > 1e-8, x, 1.0)
-        sinc = jnp.where(x > 1e-8, jnp.sin(safe) / safe, 1.0 - x * x / 6.0)
-        jac = (0.5 * np.pi / radius) ** 2 * sinc
-        tp = jnp.clip((lq / radius - (1.0 - width)) / width, 0.0, 1.0)
-        tau = jnp.cos(0.5 * np.pi * tp) ** 2
-        w = jnp.where(lq < radius, a_xy * weights[k] * jac * tau, 0.0)
+        lq, _, w = _point_weight(q, a_xy, weights[k], radius, width)
         phi = 0.5 * np.pi * (1.0 - jnp.minimum(lq, radius) / radius)
         e = analysed_basis(xi, phi, n_max) * w[:, None]  # (F, r)
         return mom + beta[None, :, None] * e[:, None, :], wsum + beta[None, :] * w[:, None]
@@ -303,14 +309,7 @@ def _rule_point(beta, p0, p1, p2, a_xy, weight, radius, width, n_even, n_max):
     """One quadrature point per face: its weight w (F,) and the factorized basis
     there, P_j(2 t^2 - 1) (F, n_even) and s^k (cos, sin)(k lam) (F, 2 n_max + 1)."""
     q = beta[0] * p0 + beta[1] * p1 + beta[2] * p2
-    lq = jnp.hypot(q[:, 0], q[:, 1])
-    x = 0.5 * np.pi * lq / radius
-    safe = jnp.where(x > 1e-8, x, 1.0)
-    sinc = jnp.where(x > 1e-8, jnp.sin(safe) / safe, 1.0 - x * x / 6.0)
-    jac = (0.5 * np.pi / radius) ** 2 * sinc
-    tp = jnp.clip((lq / radius - (1.0 - width)) / width, 0.0, 1.0)
-    tau = jnp.cos(0.5 * np.pi * tp) ** 2
-    w = jnp.where(lq < radius, a_xy * weight * jac * tau, 0.0)
+    lq, x, w = _point_weight(q, a_xy, weight, radius, width)
     # phi = pi/2 (1 - l/L): t = sin(phi) = cos(x), s = cos(phi) = sin(x); lam = xi.
     xc = jnp.minimum(x, 0.5 * np.pi)
     t, s = jnp.cos(xc), jnp.sin(xc)
