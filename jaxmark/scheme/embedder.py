@@ -209,9 +209,3 @@ class GramSolver:
         g = np.zeros_like(x)
         g[cols] = moved[cols] - x[cols]
         return g, du_full[cols]
-
-
-def gauss_newton_step(a, resid, mass, n_rows, eps, x):
-    """One minimum-norm step (n, 3) with the charts of analysis ``a`` (with maps)
-    frozen, and du on the moved vertices; see :class:`GramSolver`."""
-    return GramSolver(a, mass, n_rows).step(a, resid, eps, x)

@@ -10,7 +10,7 @@ the real embedder and detector would rebuild is frozen at the original mesh):
    reparameterized as wu = u0 + c * xi with xi = (wu - u0) / c computed at the
    current c and held (a straight-through estimator of the lattice).
 2. **Displacement.** The mesh that carries wu is the first Gauss-Newton step of the
-   closed-loop embedder (:func:`jaxmark.scheme.embedder.gauss_newton_step`): the
+   closed-loop embedder (:class:`jaxmark.scheme.embedder.GramSolver`): the
    minimum-norm change of the vertices' spheroidal heights, du = H (wu - u0),
    with H = M^-1 B^T (B M^-1 B^T)^-1 for the frozen charts (precomputed), moved
    along u as the embedder moves them.
