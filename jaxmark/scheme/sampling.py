@@ -189,6 +189,14 @@ def patch_map_reference(
 FACE_CHUNK = 4096
 
 
+def _signed_area(p0, p1, p2):
+    """Signed parameter-plane area (F,) of faces with corners p0, p1, p2 (F, 2)."""
+    return 0.5 * (
+        (p1[:, 0] - p0[:, 0]) * (p2[:, 1] - p0[:, 1])
+        - (p2[:, 0] - p0[:, 0]) * (p1[:, 1] - p0[:, 1])
+    )
+
+
 def _point_weight(q, a_xy, weight, radius, width):
     """At one rule point q (F, 2) of every face: l = |q|, x = pi l / 2 L_M and the
     quadrature weight w = area * rule weight * J(l) * taper(l), zero from l >= L_M on."""
@@ -221,10 +229,7 @@ def corner_moments(xy, radius, n_max, width):
         and never stores a per-point basis.
     """
     p0, p1, p2 = xy[:, 0], xy[:, 1], xy[:, 2]
-    a_xy = 0.5 * (
-        (p1[:, 0] - p0[:, 0]) * (p2[:, 1] - p0[:, 1])
-        - (p2[:, 0] - p0[:, 0]) * (p1[:, 1] - p0[:, 1])
-    )
+    a_xy = _signed_area(p0, p1, p2)
     r = len(analysed_indices(n_max))
     points = jnp.asarray(RULE_POINTS)
     weights = jnp.asarray(RULE_WEIGHTS)
@@ -350,10 +355,7 @@ def face_sums(xy, uc, radius, coef, trig_col, n_max, width):
         (s_eu - s_e s_wu / s_w) / 2 pi summed over chunks, which is B @ u.
     """
     p0, p1, p2 = xy[:, 0], xy[:, 1], xy[:, 2]
-    a_xy = 0.5 * (
-        (p1[:, 0] - p0[:, 0]) * (p2[:, 1] - p0[:, 1])
-        - (p2[:, 0] - p0[:, 0]) * (p1[:, 1] - p0[:, 1])
-    )
+    a_xy = _signed_area(p0, p1, p2)
     n_even = coef.shape[0]
     mom = jnp.zeros((2 * n_even, 2 * n_max + 1))
     s_wu, s_w = jnp.zeros(()), jnp.zeros(())
