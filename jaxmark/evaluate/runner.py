@@ -255,7 +255,7 @@ def _cache_path(cache: Path, mesh: str, sha: str, trial: int, settings: T.Settin
     """The cached marked mesh of (mesh file, trial): a function of the file, the run
     seed (which fixes the key) and the scheme's parameters only."""
     blob = json.dumps({"mesh": sha, "trial": trial, "seed": settings.seed,
-                       "params": _clean(T.params_to_dict(settings.params))},
+                       "params": _clean(settings.params.to_dict())},
                       sort_keys=True)  # fmt: skip
     return cache / f"{mesh}-t{trial}-{hashlib.sha256(blob.encode()).hexdigest()[:16]}.npz"
 

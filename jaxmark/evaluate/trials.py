@@ -63,7 +63,6 @@ independent of the scheme's).
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import math
 import time
@@ -91,8 +90,6 @@ __all__ = [
     "check_methods",
     "derive_seed",
     "embed_role",
-    "params_from_dict",
-    "params_to_dict",
     "raw_key",
     "resolve_attacks",
     "run_attack_job",
@@ -129,20 +126,6 @@ def check_methods(methods) -> tuple[str, ...]:
 # ---------------------------------------------------------------------------
 
 
-def params_to_dict(params: Params) -> dict:
-    """``Params`` as a JSON-ready dict (the smoothing as a nested dict)."""
-    return dataclasses.asdict(params)
-
-
-def params_from_dict(d: dict) -> Params:
-    """Inverse of :func:`params_to_dict`."""
-    from jaxmark.mesh.smoothing import SmoothingParams
-
-    d = dict(d)
-    d["smoothing"] = SmoothingParams(**d["smoothing"])
-    return Params(**d)
-
-
 @dataclass(frozen=True)
 class Settings:
     """What every job of a run shares.
@@ -165,7 +148,7 @@ class Settings:
     def fingerprint(self) -> dict:
         """The settings as a JSON-ready dict: records of two runs are comparable iff equal."""
         return {
-            "params": params_to_dict(self.params),
+            "params": self.params.to_dict(),
             "wrong_keys": self.wrong_keys,
             "h0_sequences": self.h0_sequences,
             "mrms_samples": self.mrms_samples,

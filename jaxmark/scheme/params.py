@@ -11,7 +11,8 @@ smoothing, and the closed-loop embedder's stopping rule.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, field, fields, replace
 
 from jaxmark.mesh.smoothing import SmoothingParams
 
@@ -119,3 +120,19 @@ class Params:
 
     def replace(self, **changes) -> Params:
         return replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        """The parameters as a JSON-ready dict (``smoothing`` a nested dict, tuples kept)."""
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: Mapping) -> Params:
+        """The inverse of :meth:`to_dict`, also of its JSON text (lists become tuples).
+
+        Keys that name no field are ignored (files written by other versions).
+        """
+        names = {f.name for f in fields(cls)}
+        kw = {k: tuple(v) if isinstance(v, list) else v for k, v in d.items() if k in names}
+        if isinstance(kw.get("smoothing"), Mapping):
+            kw["smoothing"] = SmoothingParams(**kw["smoothing"])
+        return cls(**kw)

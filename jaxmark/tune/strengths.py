@@ -69,7 +69,6 @@ import optax
 import scipy.linalg as sla
 
 from jaxmark.mesh.geometry import vertex_areas
-from jaxmark.mesh.smoothing import SmoothingParams
 from jaxmark.scheme import embedder as _embedder
 from jaxmark.scheme import lattice as _lattice
 from jaxmark.scheme.analysis import Analyzer
@@ -588,21 +587,6 @@ class StrengthTuner:
 # ---------------------------------------------------------------------------
 
 
-def _params_dict(params: Params) -> dict:
-    return dataclasses.asdict(params)
-
-
-def _params_from_dict(d: dict) -> Params:
-    names = {f.name for f in dataclasses.fields(Params)}
-    kw = {k: v for k, v in d.items() if k in names}
-    if isinstance(kw.get("smoothing"), dict):
-        kw["smoothing"] = SmoothingParams(**kw["smoothing"])
-    for k, v in list(kw.items()):
-        if isinstance(v, list):
-            kw[k] = tuple(v)
-    return Params(**kw)
-
-
 def params_support_degrees() -> bool:
     """Whether ``Params`` has the ``strengths_by_degree`` field (see the package notes)."""
     return "strengths_by_degree" in {f.name for f in dataclasses.fields(Params)}
@@ -651,7 +635,7 @@ class TunedStrengths:
     def params(self, base: Params | None = None) -> Params:
         """The Params with these strengths (``base``: the saved base params, else defaults)."""
         if base is None:
-            base = _params_from_dict(self.base_params) if self.base_params else Params()
+            base = Params.from_dict(self.base_params) if self.base_params else Params()
         if (base.n_low, base.n_high) != (self.n_low, self.n_high):
             raise ValueError(
                 f"tuned for N_L={self.n_low}, N_H={self.n_high}; params have "
@@ -804,4 +788,4 @@ def tune(
         out, strengths_by_degree=tuple(float(v) for v in c_fit), budget=budget,
         expected_proxy=expected_proxy(problem, c_fit),
     )  # fmt: skip
-    return dataclasses.replace(out, base_params=_params_dict(params))
+    return dataclasses.replace(out, base_params=params.to_dict())

@@ -1,18 +1,18 @@
 """Trial plumbing that needs no mesh: attack names, seeds and keys, the batch H0's Pfa."""
 
+import json
+
 import jax
 import numpy as np
 import pytest
 
 import jaxmark  # noqa: F401  (float64)
-from jaxmark import Params
+from jaxmark import Params, SmoothingParams
 from jaxmark.attacks import LIRIS_ATTACKS, PAPER_ATTACKS
 from jaxmark.evaluate.trials import (
     Settings,
     batch_log10_pfa,
     derive_seed,
-    params_from_dict,
-    params_to_dict,
     raw_key,
     resolve_attacks,
     wrong_key,
@@ -51,8 +51,28 @@ def test_wrong_keys_differ():
 
 
 def test_params_round_trip_and_fingerprint():
-    p = Params(n_patches=3, n_high=8)
-    assert params_from_dict(params_to_dict(p)) == p
+    """Guards issue 14's second bug: ``Params`` had two (de)serializers, and the one of
+    the evaluation gave ``strengths_by_degree`` back as a list, so that the round trip
+    was unequal to the original and unhashable (``analyzer_for`` keys its cache by the
+    params). ``Params.to_dict`` / ``from_dict`` are now the only ones: per-degree
+    strengths and a non-default smoothing come back equal and hashable, also through
+    the JSON text that run.json and the tuned-strengths files hold."""
+    p = Params(
+        n_patches=3,
+        n_high=8,
+        strengths_by_degree=(0.01,) + tuple(0.005 + 0.001 * n for n in range(1, 9)),
+        smoothing=SmoothingParams(method="taubin", iterations=20, lam=0.5),
+    )
+    d = p.to_dict()
+    assert isinstance(d["smoothing"], dict) and isinstance(d["strengths_by_degree"], tuple)
+    for back in (Params.from_dict(d), Params.from_dict(json.loads(json.dumps(d)))):
+        assert back == p and hash(back) == hash(p)
+        assert isinstance(back.strengths_by_degree, tuple)
+        assert isinstance(back.smoothing, SmoothingParams)
+    assert Params.from_dict(Params().to_dict()) == Params()
+    assert Params.from_dict({**d, "not_a_field": 1}) == p  # files of other versions
+    fp = json.loads(json.dumps(Settings(p).fingerprint()))
+    assert Params.from_dict(fp["params"]) == p
     assert Settings(p).fingerprint() != Settings(p, wrong_keys=5).fingerprint()
 
 
