@@ -109,22 +109,17 @@ def _tune_for(mesh, key, params, args):
 
 
 def _embed(mesh, key, params, tuned=None):
-    import contextlib
-
     from jaxmark import embed
 
-    ctx = tuned.applied() if tuned is not None else contextlib.nullcontext()
+    p = params if tuned is None else tuned.params(params)
     t0 = time.perf_counter()
-    with ctx:
-        marked, trace = embed(mesh, key, params, return_trace=True)
+    marked, trace = embed(mesh, key, p, return_trace=True)
     return marked, trace, time.perf_counter() - t0
 
 
 def phase_eer(mesh, params, args, out, save=None):
     """Per key: embed with c = 0.01, tune for that key at the same realized MRMS proxy,
     embed with the tuned strengths; then the real attacks, H1 and H0."""
-    import contextlib
-
     from jaxmark import PatchError
     from jaxmark.attacks import PAPER_ATTACKS
     from jaxmark.metrics import mrms
@@ -196,14 +191,13 @@ def phase_eer(mesh, params, args, out, save=None):
         for lab, (mk, _, dt), tun in (("uniform", mu, None), ("tuned", mt, tuned)):
             per[lab]["mrms"].append(float(mrms(v, f, mk.vertices, f, n_samples=args.samples)))
             per[lab]["embed_s"].append(dt)
-            c_vec = strengths(params) if tun is None else tun.strengths()
+            p = params if tun is None else tun.params(params)
+            c_vec = strengths(p)
             for name in names:
                 for s in range(args.seeds):
-                    ctx = tun.applied() if tun is not None else contextlib.nullcontext()
                     try:
-                        with ctx:
-                            det, d0 = _h1_h0(mk, key, params, PAPER_ATTACKS[name],
-                                             1000 * i + s, args.h0, c_vec)  # fmt: skip
+                        det, d0 = _h1_h0(mk, key, p, PAPER_ATTACKS[name], 1000 * i + s,
+                                         args.h0, c_vec)  # fmt: skip
                         d1 = det.d_low
                     except ValueError as exc:  # the attacked mesh could not be analysed
                         d1, d0 = float("nan"), np.zeros(0)

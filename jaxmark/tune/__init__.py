@@ -14,10 +14,9 @@ positions) and differentiable attacks (:mod:`jaxmark.tune.attacks`):
   without it (random-layout surrogate), and the MRMS at which they, noise and
   Taubin smoothing defeat the detector.
 
-Per-degree strengths reach ``embed``/``detect`` through ``TunedStrengths.params()``
-once ``Params`` has a ``strengths_by_degree`` field; until then
-``with tuned.applied(): ...`` (granularity "band" needs neither: it is
-``strength``/``strength_high``).
+Tuned strengths reach ``embed`` and ``detect`` as parameters:
+``TunedStrengths.params(base)`` is ``base`` with ``strengths_by_degree`` set
+(granularity "band": with ``strength``/``strength_high`` set).
 """
 
 from jaxmark.tune import adversarial, analysis, attacks, strengths

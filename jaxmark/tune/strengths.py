@@ -54,7 +54,6 @@ override (``strengths_by_degree``) that ``embed`` and ``detect`` take.
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import functools
 import json
@@ -69,9 +68,9 @@ import optax
 import scipy.linalg as sla
 
 from jaxmark.mesh.geometry import vertex_areas
-from jaxmark.scheme import embedder as _embedder
 from jaxmark.scheme import lattice as _lattice
 from jaxmark.scheme.analysis import Analyzer
+from jaxmark.scheme.embedder import watermarks
 from jaxmark.scheme.keys import KeyStreams, key_streams, watermark_mask
 from jaxmark.scheme.params import Params
 from jaxmark.scheme.statistics import band_masks
@@ -251,7 +250,7 @@ def _key_problem(analyzer, x0, streams, params, frame):
     """Freeze one key's analysis of the original positions x0 (analyzer's vertices)."""
     a = analyzer.analyze(x0, streams)
     da = DiffAnalysis.build(analyzer, a, frame=frame)
-    w = _embedder.watermarks(streams, params)[a.patch_ids]
+    w = watermarks(streams, params)[a.patch_ids]
     rows = analyzer.rows
     n_rows = len(rows)
     cols = np.unique(np.concatenate([m.columns for m in a.maps]))
@@ -587,19 +586,13 @@ class StrengthTuner:
 # ---------------------------------------------------------------------------
 
 
-def params_support_degrees() -> bool:
-    """Whether ``Params`` has the ``strengths_by_degree`` field (see the package notes)."""
-    return "strengths_by_degree" in {f.name for f in dataclasses.fields(Params)}
-
-
 @dataclasses.dataclass(frozen=True)
 class TunedStrengths:
     """Tuned c_n for n = 0..N_H (entry 0 is never used: (0, 0) is not watermarked).
 
     ``params(base)`` gives the Params that ``embed`` and ``detect`` take: for
-    granularity "band" the existing ``strength``/``strength_high``; for "degree"
-    the ``strengths_by_degree`` override (needs that Params field; until it is
-    there, use ``with tuned.applied(): embed(...)``). ``save``/``load``: JSON.
+    granularity "band" its ``strength``/``strength_high``; for "degree" its
+    ``strengths_by_degree``. ``save``/``load``: JSON.
     """
 
     strengths_by_degree: tuple
@@ -641,32 +634,7 @@ class TunedStrengths:
                 f"tuned for N_L={self.n_low}, N_H={self.n_high}; params have "
                 f"N_L={base.n_low}, N_H={base.n_high}"
             )
-        over = self.overrides()
-        if "strengths_by_degree" in over and not params_support_degrees():
-            raise NotImplementedError(
-                "Params has no strengths_by_degree field yet: use `with tuned.applied():` "
-                "around embed/detect (see jaxmark.tune's notes for the two-line change)"
-            )
-        return base.replace(**over)
-
-    @contextlib.contextmanager
-    def applied(self):
-        """Within the block, the scheme uses these strengths for every Params with the
-        same N_L, N_H (a bridge until Params carries per-degree strengths; not
-        thread-safe)."""
-        original = _embedder.strengths
-        vec = self.strengths()
-
-        def patched(params):
-            if (params.n_low, params.n_high) == (self.n_low, self.n_high):
-                return vec.copy()
-            return original(params)
-
-        _embedder.strengths = patched
-        try:
-            yield self
-        finally:
-            _embedder.strengths = original
+        return base.replace(**self.overrides())
 
     def scaled(self, factor: float, degrees=None) -> TunedStrengths:
         """The same shape scaled by ``factor`` (on ``degrees``, default the low band)."""

@@ -1,25 +1,21 @@
 """The strength tuner: its model agrees with the detector, steps are reproducible and
 stay within the budget, and the result reaches embed/detect and JSON."""
 
-import contextlib
+import importlib
 import json
+import pkgutil
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
+import jaxmark.scheme
 from jaxmark import Mesh, Params, detect, embed
 from jaxmark.scheme import embedder
 from jaxmark.scheme.embedder import ratios, strengths
 from jaxmark.tune import StrengthTuner, TunedStrengths, build_problem, tune
-from jaxmark.tune.strengths import (
-    _embedded,
-    _tuned_detection,
-    adam,
-    expected_proxy,
-    params_support_degrees,
-)
+from jaxmark.tune.strengths import _embedded, _tuned_detection, adam, expected_proxy
 
 PARAMS = Params(n_patches=3, n_high=8)  # the same as conftest.py's
 KEY = "tune test key"
@@ -115,22 +111,57 @@ def test_tune_returns_a_usable_result(problem, blob, tmp_path):
     back = TunedStrengths.load(path)
     assert back == tuned
     assert json.loads(path.read_text())["format"] == "jaxmark.tune.strengths/1"
-    assert back.params().n_high == PARAMS.n_high if params_support_degrees() else True
+    # The saved base parameters come back with the tuned strengths in them.
+    params = back.params()
+    assert params == PARAMS.replace(strengths_by_degree=tuned.strengths_by_degree)
+    assert hash(params) == hash(back.params())
     vec = back.strengths()
     assert vec.shape == ((PARAMS.n_high + 1) ** 2,)
-    # The strengths reach the embedder and the detector.
+    # The strengths reach the embedder and the detector through the params alone.
     v, f = blob
-    ctx = contextlib.nullcontext() if params_support_degrees() else back.applied()
-    params = back.params() if params_support_degrees() else PARAMS
-    with ctx:
-        np.testing.assert_array_equal(embedder.strengths(params), vec)
-        marked = embed(Mesh(vertices=v, faces=f), KEY, params)
-        det = detect(marked, KEY, params)
+    np.testing.assert_array_equal(embedder.strengths(params), vec)
+    marked, trace = embed(Mesh(vertices=v, faces=f), KEY, params, return_trace=True)
+    det = detect(marked, KEY, params)
     assert det.watermarked and det.d_low > 0.99
+    # The embedder's last blind re-analysis is the detector's: the same statistic.
+    assert det.d_low == pytest.approx(trace.d_low[-1], abs=1e-12)
     # Detected with the wrong (uniform) strengths, the lattice no longer fits.
     assert detect(marked, KEY, PARAMS).d_low < det.d_low - 0.1
-    # Outside the block the uniform strengths are back.
+    # The uniform parameters are untouched by the tuned ones.
     np.testing.assert_array_equal(embedder.strengths(PARAMS), np.where(vec > 0, 0.01, 0))
+
+
+def _scheme_strength_functions():
+    """Every ``strengths`` function that a module of jaxmark.scheme holds (the embedder's
+    and each module that imported it by name, such as the detector's)."""
+    found = {}
+    for info in pkgutil.iter_modules(jaxmark.scheme.__path__):
+        mod = importlib.import_module(f"jaxmark.scheme.{info.name}")
+        fn = getattr(mod, "strengths", None)
+        if callable(fn):
+            found[info.name] = fn
+    return found
+
+
+def test_embedding_and_detection_use_the_same_tuned_strengths():
+    """Guards issue 14's first bug. ``TunedStrengths.applied()`` monkeypatched
+    ``jaxmark.scheme.embedder.strengths``, but the detector (``watermark.py``) had
+    imported that function by name: inside the block the embedding read the tuned c_n
+    and the detection's threshold the uniform ones. The bridge is gone; the strengths
+    travel in ``Params.strengths_by_degree``, so every copy of the name in the scheme
+    gives the same array for the tuned params: the tuned one."""
+    c = (0.01,) + tuple(0.004 + 0.002 * n for n in range(1, 6)) + (0.01,) * 3
+    tuned = TunedStrengths(c, n_low=5, n_high=8)
+    params = tuned.params(PARAMS)
+    assert params.strengths_by_degree == c
+    fns = _scheme_strength_functions()
+    assert fns, "no strengths function found in jaxmark.scheme"
+    for name, fn in fns.items():
+        np.testing.assert_array_equal(fn(params), tuned.strengths(), err_msg=name)
+    # and no patching: the uniform params keep the uniform strengths everywhere
+    for name, fn in fns.items():
+        np.testing.assert_array_equal(fn(PARAMS), strengths(PARAMS), err_msg=name)
+    assert not hasattr(tuned, "applied")
 
 
 def test_band_granularity_gives_todays_params(blob):
