@@ -3,8 +3,9 @@
     jaxmark embed IN OUT --key KEY [--strength C] [--patches K] [--n-low NL] [--n-high NH]
     jaxmark detect IN --key KEY [--json]
     jaxmark attack IN OUT NAME [--param name=value ...] --seed S
-    jaxmark evaluate --meshes ... --attacks paper|liris|NAME,... --trials N --wrong-keys M --out DIR
-                     [--method spheroidal,cho-mean,cho-variance] [--cho-bits B] [--cho-alpha A]
+    jaxmark evaluate --meshes ... --attacks paper|liris|table3|NAME,... --trials N --wrong-keys M
+                     --out DIR [--method spheroidal,cho-mean,cho-variance] [--cho-bits B]
+                     [--cho-alpha A]
     jaxmark tune IN OUT.json --key KEY [--attacks ...]
     jaxmark demo
 
@@ -129,17 +130,12 @@ def _parse_value(text: str):
 
 def _cmd_attack(args):
     from jaxmark import load_mesh, save_mesh
-    from jaxmark.attacks import ATTACKS, LIRIS_ATTACKS, PAPER_ATTACKS
+    from jaxmark.attacks import find_attack
 
-    presets = {**PAPER_ATTACKS, **LIRIS_ATTACKS}
-    if args.name in presets:
-        fn, params = presets[args.name]
-        params = dict(params)
-    elif args.name in ATTACKS:
-        fn, params = ATTACKS[args.name], {}
-    else:
-        names = ", ".join(sorted(ATTACKS) + sorted(presets))
-        raise CLIError(f"unknown attack {args.name!r}; choose one of: {names}")
+    try:
+        fn, params = find_attack(args.name)
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
     for item in args.param or []:
         if "=" not in item:
             raise CLIError(f"--param takes name=value, got {item!r}")
@@ -198,7 +194,8 @@ def _cmd_demo(args):
 
 
 def _cmd_evaluate(args):
-    from jaxmark.evaluate import EvalConfig, EvalError, Settings, resolve_attacks, run_evaluation
+    from jaxmark.attacks import resolve_presets
+    from jaxmark.evaluate import EvalConfig, EvalError, Settings, run_evaluation
     from jaxmark.evaluate.trials import check_methods
 
     def floats(text, what):
@@ -221,7 +218,7 @@ def _cmd_evaluate(args):
             raise CLIError(f"--{name.replace('_', '-')} must be >= {1 if name == 'trials' else 0}")
     try:
         methods = check_methods(args.method.split(","))
-        attacks = resolve_attacks(args.attacks)
+        attacks = resolve_presets(args.attacks)
     except ValueError as exc:
         raise CLIError(str(exc)) from None
     cho = {}
@@ -341,7 +338,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the Detection as JSON")
     p.set_defaults(func=_cmd_detect)
 
-    p = sub.add_parser("attack", help="apply a named attack")
+    p = sub.add_parser("attack", help="apply a named attack (a preset or a function)")
     p.add_argument("input")
     p.add_argument("output")
     p.add_argument("name")
@@ -355,7 +352,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--attacks",
         default="paper",
-        help="paper, liris, letters A-K or preset names, comma-separated",
+        help="paper, liris, table3, letters A-K or preset names, comma-separated",
     )
     p.add_argument(
         "--method",

@@ -49,6 +49,13 @@ def test_attack_command(files, capsys):
     assert main(["attack", str(out), str(dst), "uniform_noise", "--param", "percent=0.1",
                  "--seed", "3"]) == 0  # fmt: skip
     assert dst.exists()
+    # the presets of jaxmark.attacks, Table III's included
+    dst3 = d / "simplified.ply"
+    assert main(["attack", str(out), str(dst3), "table3_simplification_0.5", "--seed", "0"]) == 0
+    assert "table3_simplification_0.5 -> " in capsys.readouterr().out
+    assert main(["attack", str(out), str(d / "x.ply"), "no_such_attack", "--seed", "0"]) == 2
+    err = capsys.readouterr().err
+    assert "unknown attack 'no_such_attack'" in err and "table3_noise_0.1" in err
 
 
 @pytest.mark.parametrize(

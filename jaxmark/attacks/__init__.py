@@ -10,17 +10,31 @@ and ignore ``seed``. Inputs are never modified; outputs are valid triangle meshe
 (indices in range, no degenerate or duplicate faces; decimation output repaired to be
 edge-manifold).
 
-``ATTACKS`` maps names to the functions; ``PAPER_ATTACKS`` (Konstantinides et al.,
-IEEE TMM 2009, Table I, each followed by a random similarity) and ``LIRIS_ATTACKS``
-(Wang et al., SMI 2010) map preset names to ``(function, params)``.
+``ATTACKS`` maps names to the functions. The presets (:mod:`jaxmark.attacks.presets`)
+map names to ``(function, params)``: ``PAPER_ATTACKS`` (Konstantinides et al., IEEE
+TMM 2009, Table I, each followed by a random similarity), ``LIRIS_ATTACKS`` (Wang et
+al., SMI 2010) and ``TABLE3_ATTACKS`` (the paper's Table III), all in ``PRESETS``;
+:func:`resolve_presets` reads a spec such as ``"paper"`` or ``"A,B,table3"``, and
+:func:`find_attack` a preset or function name. ``boundary_vertex_mask`` and
+``umbrella_matrix`` are the mesh helpers that the smoothing attacks are built from.
 """
 
 from collections.abc import Callable
 
-from ._mesh import clean_mesh
-from .combined import compose, liris_attacks, paper_attacks
+from ._mesh import boundary_vertex_mask, clean_mesh, umbrella_matrix
+from .combined import compose, liris_attacks, paper_attacks, table3_attacks
 from .cropping import cropping
 from .noise import liris_noise, uniform_noise
+from .presets import (
+    LIRIS_ATTACKS,
+    PAPER_ATTACKS,
+    PRESET_SETS,
+    PRESETS,
+    TABLE3_ATTACKS,
+    find_attack,
+    preset,
+    resolve_presets,
+)
 from .quantization import quantization
 from .reordering import reordering
 from .similarity import liris_similarity, random_similarity, similarity_transform
@@ -46,16 +60,18 @@ ATTACKS: dict[str, Callable] = {
     "compose": compose,
 }
 
-PAPER_ATTACKS: dict[str, tuple[Callable, dict]] = paper_attacks(similarity=True)
-LIRIS_ATTACKS: dict[str, tuple[Callable, dict]] = liris_attacks()
-
 __all__ = [
     "ATTACKS",
     "LIRIS_ATTACKS",
     "PAPER_ATTACKS",
+    "PRESETS",
+    "PRESET_SETS",
+    "TABLE3_ATTACKS",
+    "boundary_vertex_mask",
     "clean_mesh",
     "compose",
     "cropping",
+    "find_attack",
     "laplacian_smoothing",
     "liris_attacks",
     "liris_noise",
@@ -63,12 +79,16 @@ __all__ = [
     "loop_subdivision",
     "midpoint_subdivision",
     "paper_attacks",
+    "preset",
     "quantization",
     "random_similarity",
     "reordering",
+    "resolve_presets",
     "similarity_transform",
     "simplification",
     "sqrt3_subdivision",
+    "table3_attacks",
     "taubin_smoothing",
+    "umbrella_matrix",
     "uniform_noise",
 ]

@@ -1,4 +1,5 @@
-"""Attack chains, and the paper's and the LIRIS benchmark's attack sets as presets.
+"""Attack chains, and the paper's (Tables I and III) and the LIRIS benchmark's attack
+sets as presets (gathered in :mod:`jaxmark.attacks.presets`).
 
 A preset maps a name to ``(function, params)``; run it as
 ``function(vertices, faces, **params, seed=seed)``.
@@ -12,7 +13,7 @@ import numpy as np
 
 from ._mesh import as_arrays
 
-__all__ = ["compose", "liris_attacks", "paper_attacks", "step_seeds"]
+__all__ = ["compose", "liris_attacks", "paper_attacks", "step_seeds", "table3_attacks"]
 
 
 def step_seeds(seed: int, n: int) -> list[int]:
@@ -126,4 +127,23 @@ def liris_attacks() -> dict[str, tuple[Callable, dict]]:
         )
     for pct in (10, 30, 50):
         presets[f"cropping_{pct}"] = (cropping, {"fraction": pct / 100.0})
+    return presets
+
+
+def table3_attacks() -> dict[str, tuple[Callable, dict]]:
+    """The attacks of Table III of Konstantinides et al. (2009), its figures taken from
+    Cho, Prost and Jung (2007): quadric simplification removing 30, 50, 70 % of the
+    vertices and uniform noise of 0.1, 0.2, 0.3 %, with no similarity after them (the
+    baselines are similarity invariant; the comparison is of the attacks alone)."""
+    from .noise import uniform_noise
+    from .simplification import simplification
+
+    presets: dict[str, tuple[Callable, dict]] = {}
+    for r in (0.3, 0.5, 0.7):
+        presets[f"table3_simplification_{r}"] = (
+            simplification,
+            {"reduction": r, "count": "vertices"},
+        )
+    for pct in (0.1, 0.2, 0.3):
+        presets[f"table3_noise_{pct}"] = (uniform_noise, {"percent": pct})
     return presets

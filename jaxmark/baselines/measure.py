@@ -27,13 +27,14 @@ from jaxmark.baselines import ChoParams, ChoWarning, cho2007, cho_key
 from jaxmark.mesh.io import Mesh, load_mesh
 from jaxmark.metrics import mrms
 
+#: The report's label of each Table III preset (:data:`jaxmark.attacks.TABLE3_ATTACKS`).
 TABLE3_ATTACKS = (
-    ("simplification 0.3", "simplification", {"reduction": 0.3}),
-    ("simplification 0.5", "simplification", {"reduction": 0.5}),
-    ("simplification 0.7", "simplification", {"reduction": 0.7}),
-    ("noise 0.1%", "uniform_noise", {"percent": 0.1}),
-    ("noise 0.2%", "uniform_noise", {"percent": 0.2}),
-    ("noise 0.3%", "uniform_noise", {"percent": 0.3}),
+    ("simplification 0.3", "table3_simplification_0.3"),
+    ("simplification 0.5", "table3_simplification_0.5"),
+    ("simplification 0.7", "table3_simplification_0.7"),
+    ("noise 0.1%", "table3_noise_0.1"),
+    ("noise 0.2%", "table3_noise_0.2"),
+    ("noise 0.3%", "table3_noise_0.3"),
 )
 
 
@@ -67,11 +68,12 @@ def measure_point(mesh: Mesh, key, params: ChoParams, *, repeats: int, attacks: 
         "min_bin_count": int(trace.counts.min()),
     }
     if attacks:
-        from jaxmark.attacks import ATTACKS
+        from jaxmark.attacks import preset
 
         bers = {}
-        for label, name, kw in TABLE3_ATTACKS:
-            v, f = ATTACKS[name](marked.vertices, marked.faces, seed=1, **kw)
+        for label, name in TABLE3_ATTACKS:
+            fn, kw = preset(name)
+            v, f = fn(marked.vertices, marked.faces, seed=1, **kw)
             bers[label] = cho2007.detect(Mesh(v, f), key, params).ber
         out["attack_ber"] = bers
     return out

@@ -70,6 +70,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from jaxmark.attacks import TABLE3_ATTACKS as _TABLE3_PRESETS
+from jaxmark.attacks import preset, resolve_presets
 from jaxmark.evaluate.store import DEFAULT_METHOD
 from jaxmark.scheme.params import Params
 
@@ -194,74 +196,17 @@ def baseline_embed_role(alpha: float) -> str:
 # ---------------------------------------------------------------------------
 
 
-#: The attacks of the paper's Table III (its figures taken from Cho et al. 2007):
-#: quadric simplification removing 30, 50, 70 % of the vertices and the paper's
-#: uniform noise of 0.1, 0.2, 0.3 %, with no similarity after them (the baselines are
-#: similarity invariant; the comparison is of the attacks alone). As presets
-#: ``name -> (function, params)``.
-TABLE3_ATTACKS_SPEC = (
-    ("table3_simplification_0.3", "simplification", {"reduction": 0.3, "count": "vertices"}),
-    ("table3_simplification_0.5", "simplification", {"reduction": 0.5, "count": "vertices"}),
-    ("table3_simplification_0.7", "simplification", {"reduction": 0.7, "count": "vertices"}),
-    ("table3_noise_0.1", "uniform_noise", {"percent": 0.1}),
-    ("table3_noise_0.2", "uniform_noise", {"percent": 0.2}),
-    ("table3_noise_0.3", "uniform_noise", {"percent": 0.3}),
-)
-TABLE3_ATTACKS = tuple(name for name, _, _ in TABLE3_ATTACKS_SPEC)
+#: The names of the paper's Table III attacks (:data:`jaxmark.attacks.TABLE3_ATTACKS`):
+#: simplification removing 30, 50, 70 % of the vertices and uniform noise of 0.1, 0.2,
+#: 0.3 %, with no similarity after them.
+TABLE3_ATTACKS = tuple(_TABLE3_PRESETS)
 
+#: Attack names from a spec (``"paper"``, ``"liris"``, ``"table3"``, letters A-K,
+#: preset names): :func:`jaxmark.attacks.resolve_presets`.
+resolve_attacks = resolve_presets
 
-def _table3_presets() -> dict:
-    from jaxmark.attacks import ATTACKS
-
-    return {name: (ATTACKS[fn], dict(kw)) for name, fn, kw in TABLE3_ATTACKS_SPEC}
-
-
-def _presets() -> dict:
-    from jaxmark.attacks import LIRIS_ATTACKS, PAPER_ATTACKS
-
-    return {**PAPER_ATTACKS, **LIRIS_ATTACKS, **_table3_presets()}
-
-
-def resolve_attacks(spec: str) -> tuple[str, ...]:
-    """Attack names from ``"paper"``, ``"liris"``, ``"table3"`` or a comma list of
-    preset names.
-
-    A single letter A..K stands for the paper's attack of that row of Table I
-    (``"A,B,E,H"``); ``table3`` is :data:`TABLE3_ATTACKS`. Unknown names raise
-    ValueError listing the known ones.
-    """
-    from jaxmark.attacks import LIRIS_ATTACKS, PAPER_ATTACKS
-
-    presets = _presets()
-    letters = {name.split("_", 1)[0]: name for name in PAPER_ATTACKS}
-    out: list[str] = []
-    for part in (p.strip() for p in spec.split(",")):
-        if not part:
-            continue
-        if part == "paper":
-            names = list(PAPER_ATTACKS)
-        elif part == "liris":
-            names = list(LIRIS_ATTACKS)
-        elif part == "table3":
-            names = list(TABLE3_ATTACKS)
-        elif part in presets:
-            names = [part]
-        elif part.upper() in letters and len(part) == 1:
-            names = [letters[part.upper()]]
-        else:
-            raise ValueError(
-                f"unknown attack {part!r}; give paper, liris, table3, a letter A-K or one of: "
-                + ", ".join(sorted(presets))
-            )
-        out.extend(n for n in names if n not in out)
-    if not out:
-        raise ValueError("no attack given")
-    return tuple(out)
-
-
-def attack_preset(name: str):
-    """``(fn, params)`` of a preset attack name."""
-    return _presets()[name]
+#: ``(fn, params)`` of a preset attack name: :func:`jaxmark.attacks.preset`.
+attack_preset = preset
 
 
 # ---------------------------------------------------------------------------

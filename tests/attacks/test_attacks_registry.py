@@ -5,17 +5,31 @@ import inspect
 import numpy as np
 import pytest
 
-from jaxmark.attacks import ATTACKS, LIRIS_ATTACKS, PAPER_ATTACKS, compose, paper_attacks
+import jaxmark.attacks as attacks_pkg
+from jaxmark.attacks import (
+    ATTACKS,
+    LIRIS_ATTACKS,
+    PAPER_ATTACKS,
+    PRESET_SETS,
+    TABLE3_ATTACKS,
+    compose,
+    find_attack,
+    paper_attacks,
+    preset,
+    resolve_presets,
+)
 from jaxmark.attacks.noise import uniform_noise
+from jaxmark.attacks.simplification import simplification
 
-PRESETS = {f"paper:{k}": v for k, v in PAPER_ATTACKS.items()}
-PRESETS |= {f"liris:{k}": v for k, v in LIRIS_ATTACKS.items()}
+PRESETS = {f"{group}:{k}": v for group, s in PRESET_SETS.items() for k, v in s.items()}
 
 DETERMINISTIC = ("smoothing", "quantization", "subdivision", "simplification")
 
 
 def _is_deterministic(name):
-    return name.startswith("liris:") and name.split(":")[1].startswith(DETERMINISTIC)
+    group, preset_name = name.split(":")
+    preset_name = preset_name.removeprefix("table3_")
+    return group in ("liris", "table3") and preset_name.startswith(DETERMINISTIC)
 
 
 def test_names():
@@ -95,3 +109,49 @@ def test_compose(small_sphere):
     ratio = np.linalg.norm(sim[0] - sim[1]) / np.linalg.norm(v[0] - v[1])
     ratio2 = np.linalg.norm(sim[2] - sim[5]) / np.linalg.norm(v[2] - v[5])
     assert ratio == pytest.approx(ratio2)
+
+
+def test_one_registry_of_presets():
+    """Every preset set lives in jaxmark.attacks (the CLI and the evaluation read it)."""
+    assert PRESET_SETS == {"paper": PAPER_ATTACKS, "liris": LIRIS_ATTACKS, "table3": TABLE3_ATTACKS}
+    sizes = [len(s) for s in PRESET_SETS.values()]
+    assert len(attacks_pkg.PRESETS) == sum(sizes)  # the sets' names do not overlap
+    assert list(TABLE3_ATTACKS) == [
+        "table3_simplification_0.3", "table3_simplification_0.5", "table3_simplification_0.7",
+        "table3_noise_0.1", "table3_noise_0.2", "table3_noise_0.3",
+    ]  # fmt: skip
+    assert TABLE3_ATTACKS["table3_simplification_0.7"] == (
+        simplification, {"reduction": 0.7, "count": "vertices"}
+    )  # fmt: skip
+    assert TABLE3_ATTACKS["table3_noise_0.1"] == (uniform_noise, {"percent": 0.1})
+
+
+def test_resolve_presets():
+    assert resolve_presets("paper") == tuple(PAPER_ATTACKS)
+    assert resolve_presets("liris") == tuple(LIRIS_ATTACKS)
+    assert resolve_presets("table3") == tuple(TABLE3_ATTACKS)
+    assert resolve_presets("A, b,H,A") == ("A_similarity", "B_noise_0.3", "H_simplification_0.2")
+    assert resolve_presets("table3_noise_0.2,noise_0.1,table3") == (
+        "table3_noise_0.2", "noise_0.1", *(n for n in TABLE3_ATTACKS if n != "table3_noise_0.2")
+    )  # fmt: skip
+    with pytest.raises(ValueError, match="unknown attack 'Z'.*table3"):
+        resolve_presets("Z")
+    with pytest.raises(ValueError, match="unknown attack 'uniform_noise'"):
+        resolve_presets("uniform_noise")  # a function, not a preset
+    with pytest.raises(ValueError, match="no attack"):
+        resolve_presets(" , ")
+
+
+def test_preset_and_find_attack():
+    fn, kw = preset("table3_noise_0.3")
+    assert fn is uniform_noise and kw == {"percent": 0.3}
+    kw["percent"] = 9.0  # a fresh dict: the registry is untouched
+    assert preset("table3_noise_0.3")[1] == {"percent": 0.3}
+    assert find_attack("B_noise_0.3") == preset("B_noise_0.3")
+    assert find_attack("uniform_noise") == (uniform_noise, {})
+    with pytest.raises(ValueError, match="unknown attack preset 'uniform_noise'"):
+        preset("uniform_noise")
+    with pytest.raises(
+        ValueError, match="unknown attack 'nope'; choose one of: .*table3_noise_0.1"
+    ):
+        find_attack("nope")
