@@ -38,7 +38,7 @@ import jax.numpy as jnp
 import numpy as np
 import scipy.sparse as sp
 
-from jaxmark.attacks._mesh import boundary_vertex_mask, umbrella_matrix
+from jaxmark.attacks import boundary_vertex_mask, umbrella_matrix
 from jaxmark.attacks.smoothing import taubin_mu
 from jaxmark.tune._linear import bcoo
 
