@@ -118,7 +118,7 @@ def test_interrupted_cho_run_resumes_to_the_same_output(blob_file, tmp_path, mon
     assert len(stripped_records(ref)) == 2 * N_CHO
 
     out = tmp_path / "run"
-    real = trials_mod.run_baseline_attack_job
+    real = trials_mod.run_attack_job  # one job runner for every method
     calls = {"n": 0}
 
     def interrupt_third(*args):
@@ -127,12 +127,12 @@ def test_interrupted_cho_run_resumes_to_the_same_output(blob_file, tmp_path, mon
             raise KeyboardInterrupt
         return real(*args)
 
-    monkeypatch.setattr(trials_mod, "run_baseline_attack_job", interrupt_third)
+    monkeypatch.setattr(trials_mod, "run_attack_job", interrupt_third)
     with pytest.raises(KeyboardInterrupt):
         run_evaluation(small_config(blob_file, out, methods=methods, baseline_params=CHO))
     done = len(stripped_records(out))
     assert 0 < done < 2 * N_CHO
-    monkeypatch.setattr(trials_mod, "run_baseline_attack_job", real)
+    monkeypatch.setattr(trials_mod, "run_attack_job", real)
     res = run_evaluation(small_config(blob_file, out, methods=methods, baseline_params=CHO))
     assert res.new_records == 2 * N_CHO - done
     assert stripped_records(out) == stripped_records(ref)
