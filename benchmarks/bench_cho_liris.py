@@ -196,12 +196,12 @@ def report_markdown(report: dict) -> str:
 
 
 def write_outputs(out: Path, report: dict) -> list[Path]:
-    from jaxmark.evaluate.store import _clean as clean  # JSON-ready: NaN -> None
+    from jaxmark.evaluate.store import json_ready  # NaN -> None
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     paths = [out / "cho_liris.json", out / "cho_liris.md"]
-    paths[0].write_text(json.dumps(clean(report), indent=1) + "\n")
+    paths[0].write_text(json.dumps(json_ready(report), indent=1) + "\n")
     paths[1].write_text(report_markdown(report))
     return paths
 

@@ -60,13 +60,6 @@ TARGET_MRMS = 0.41e-4
 STRENGTH_KEY = "jaxmark bench_table3 strength search"
 
 
-def _sha256(path: Path) -> str:
-    """The mesh file's SHA-256, as the harness keys its runs (one implementation)."""
-    from jaxmark.evaluate.runner import _sha256 as sha256
-
-    return sha256(path)
-
-
 def _search_dict(search, seconds: float, **extra) -> dict:
     return {
         "strength": search.strength,
@@ -237,13 +230,14 @@ def run_table3(
     N_H = 12); its strength is replaced by the one found."""
     from jaxmark import Params
     from jaxmark.evaluate import EvalConfig, Settings, resolve_attacks, run_evaluation
+    from jaxmark.evaluate.files import file_sha256
     from jaxmark.mesh.io import load_mesh
 
     t_start = time.perf_counter()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     mesh = load_mesh(mesh_path)
-    sha = _sha256(Path(mesh_path))
+    sha = file_sha256(Path(mesh_path))  # as the harness keys its runs
     params = Params() if params is None else params
     strengths = find_strengths(
         mesh,
@@ -454,10 +448,10 @@ def write_outputs(out: Path, report: dict) -> list[Path]:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
 
-    from jaxmark.evaluate.store import _clean as clean  # JSON-ready: NaN -> None
+    from jaxmark.evaluate.store import json_ready  # NaN -> None
 
     paths = [out / "table3.json", out / "table3.md"]
-    paths[0].write_text(json.dumps(clean(report), indent=1) + "\n")
+    paths[0].write_text(json.dumps(json_ready(report), indent=1) + "\n")
     paths[1].write_text(report_markdown(report))
     return paths
 

@@ -1,10 +1,16 @@
 """jaxmark.evaluate: the evaluation harness of the paper's Tables I and II.
 
+* :mod:`.methods`: the :class:`~.methods.Method` protocol (embed, detect, detect
+  many keys, score a batch) and its adapters, the spheroidal scheme and the Cho
+  baselines;
 * :mod:`.trials`: the jobs (one embedding; one attack trial with its H1 and
-  H0 detections) and how their seeds and keys are derived;
+  H0 detections), one runner of each for every method;
+* :mod:`.seeds`: how the jobs' seeds and keys are derived;
 * :mod:`.store`: the JSON-lines record file that makes runs resumable;
-* :mod:`.runner`: planning, the inline / process-pool / Dask backends, the
-  output files (:func:`run_evaluation`);
+* :mod:`.runner`: planning and the run (:func:`run_evaluation`), with
+  :mod:`.config` (:class:`EvalConfig`), :mod:`.backends` (inline, process
+  pool, Dask), :mod:`.files` (run.json, the cache of marked meshes) and
+  :mod:`.report` (the output files);
 * :mod:`.summary`: EER (Gaussian fit, log space), empirical ROC, analytic
   Pfa against the measured rate, per (mesh, attack) cell;
 * :mod:`.tables`: the Markdown tables, with the paper's figures;

@@ -45,6 +45,7 @@ __all__ = [
     "StoreError",
     "as_float",
     "as_float_array",
+    "json_ready",
     "method_role",
     "record_key",
     "record_method",
@@ -85,14 +86,14 @@ def record_key(record: dict) -> Key:
         raise StoreError(f"record lacks the key field {exc.args[0]!r}") from None
 
 
-def _clean(value: Any) -> Any:
+def json_ready(value: Any) -> Any:
     """JSON-ready copy: numpy scalars and arrays to Python, non-finite floats to None."""
     if isinstance(value, dict):
-        return {str(k): _clean(v) for k, v in value.items()}
+        return {str(k): json_ready(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_clean(v) for v in value]
+        return [json_ready(v) for v in value]
     if isinstance(value, np.ndarray):
-        return _clean(value.tolist())
+        return json_ready(value.tolist())
     if isinstance(value, (bool, np.bool_)):
         return bool(value)
     if isinstance(value, (int, np.integer)):
@@ -179,7 +180,7 @@ class RecordStore:
 
     def append(self, record: dict) -> bool:
         """Write ``record`` durably (line, flush, fsync); False if its key was stored."""
-        rec = _clean(record)
+        rec = json_ready(record)
         key = record_key(rec)
         if key in self._records:
             return False
