@@ -15,7 +15,8 @@ from jaxmark import Mesh, Params, detect, embed
 from jaxmark.scheme import embedder
 from jaxmark.scheme.embedder import ratios, strengths
 from jaxmark.tune import StrengthTuner, TunedStrengths, build_problem, tune
-from jaxmark.tune.strengths import _embedded, _tuned_detection, adam, expected_proxy
+from jaxmark.tune.model import detection_model, embedded_model
+from jaxmark.tune.strengths import adam, expected_proxy
 
 PARAMS = Params(n_patches=3, n_high=8)  # the same as conftest.py's
 KEY = "tune test key"
@@ -31,14 +32,14 @@ def problem(blob):
 def test_model_detection_equals_the_detector(problem):
     kp = problem.keys[0]
     c = jnp.asarray(strengths(PARAMS))
-    wu, moved, j0 = _embedded(kp, c, problem.consts)
+    wu, moved, j0 = embedded_model(kp, c, problem.consts)
     # The embedded coefficients are lattice points: D_L = 1.
     clean = ratios(np.asarray(wu), np.asarray(kp.w), PARAMS)
     assert float(clean.d_low) == pytest.approx(1.0, abs=1e-12)
     rng = np.random.default_rng(0)
     for scale in (0.002, 0.02):  # inside the cells, and wrapped into other cells
         u_att = wu * (1 + scale * rng.normal(size=wu.shape))
-        got = _tuned_detection(u_att, wu, moved, j0, c, kp.w, problem.consts)
+        got = detection_model(u_att, wu, moved, j0, c, kp.w, problem.consts)
         ref = ratios(np.asarray(u_att), np.asarray(kp.w), PARAMS)
         assert float(got.d_low) == pytest.approx(float(ref.d_low), abs=1e-10)
 
@@ -46,7 +47,7 @@ def test_model_detection_equals_the_detector(problem):
 def test_model_gradient_against_finite_differences(problem):
     kp = problem.keys[0]
     c0 = jnp.asarray(strengths(PARAMS))
-    wu, moved, j0 = _embedded(kp, c0, problem.consts)
+    wu, moved, j0 = embedded_model(kp, c0, problem.consts)
     u_att = wu * (1 + 0.003 * np.random.default_rng(1).normal(size=wu.shape))
     deg = np.asarray(problem.degree)
 
@@ -54,7 +55,7 @@ def test_model_gradient_against_finite_differences(problem):
         c = cd[deg]
         wu_c = kp.u0 + c * (wu - kp.u0) / c0
         # The threshold is held fixed in the gradient: check the part that moves.
-        return _tuned_detection(u_att, wu_c, moved, j0, c, kp.w, problem.consts).d_low
+        return detection_model(u_att, wu_c, moved, j0, c, kp.w, problem.consts).d_low
 
     cd = jnp.full(PARAMS.n_high + 1, 0.01)
     g = np.asarray(jax.grad(f)(cd))
