@@ -20,8 +20,9 @@ For each H0 sample against ``h1``:
   D = -1 (below every real D in (0, 1]): a miss under H1, no alarm under H0;
 * the analytic false-alarm probability against the measured rate: for each
   level alpha in :data:`PFA_LEVELS`, the share of H0 detections whose
-  analytic Pfa (Gaussian model of App. C, each with its own sigma) is <= alpha.
-  Were the model exact, the share would be alpha.
+  analytic Pfa (as the detector states it: for the scheme the saddlepoint tail
+  of D_L with each detection's own weights; for a baseline the binomial tail)
+  is <= alpha. Were the model exact, the share would be alpha.
 
 Every method (:data:`jaxmark.evaluate.trials.METHODS`) has its own cells,
 from its own records (``method`` field; absent = ``"spheroidal"``); for a

@@ -8,7 +8,7 @@ Conventions (geodesy, "4-pi normalized", **no** Condon-Shortley phase):
   ``e_nm(lam, phi) = P*_n|m|(sin phi) sin(|m| lam)`` for ``m < 0``.  Eq. 12 of the paper prints
   ``sin(-m lam)`` for ``m < 0``, which is the same thing as ``sin(|m| lam)``.
 * Orthonormality: ``(1/4pi) * int_sphere e_nm e_kl cos(phi) dphi dlam = delta_nk delta_ml``
-  (eq. 15 once the weight of eq. 14 is folded into the surface element, see the paper README).
+  (eq. 15 once the weight of eq. 14 is folded into the surface element).
 * Parity (eq. 21): ``P*_nm(-t) = (-1)^(n+m) P*_nm(t)``, so ``e_nm`` is mirror symmetric in
   ``phi`` exactly when ``n + m`` is even.
 

@@ -1,7 +1,7 @@
 """Forward and inverse surface-harmonic transforms of mirror-symmetric functions (eqs 13, 18-22).
 
 Normalization (used throughout the package; the constant ``alpha / 2 pi`` printed in eq. 22 does
-not agree with eqs 14-17, see the paper README): with ``dOmega = cos(phi) dphi dlam``,
+not agree with eqs 14-17, which fix the one used here): with ``dOmega = cos(phi) dphi dlam``,
 
     u_nm = (1 / 4 pi) * int_sphere U(lam, phi) e_nm(lam, phi) dOmega,        (eq. 18)
     U(lam, phi) = sum_{n <= n_max} sum_{|m| <= n} u_nm e_nm(lam, phi).       (eq. 13)
