@@ -30,6 +30,7 @@ import warnings
 from dataclasses import dataclass
 from typing import Any, ClassVar, Protocol
 
+import jax
 import numpy as np
 
 from jaxmark.baselines import (
@@ -44,7 +45,12 @@ from jaxmark.baselines import (
 from jaxmark.evaluate.seeds import raw_key
 from jaxmark.evaluate.store import DEFAULT_METHOD
 from jaxmark.mesh.io import Mesh
+from jaxmark.scheme import watermark as scheme
+from jaxmark.scheme.analysis import Analyzer, PatchError
+from jaxmark.scheme.embedder import ratios, strengths
+from jaxmark.scheme.keys import key_streams
 from jaxmark.scheme.params import Params
+from jaxmark.scheme.statistics import batch_detection_ratio, random_watermarks
 
 __all__ = [
     "DEFAULT_METHOD",
@@ -112,7 +118,6 @@ class Method(Protocol):
 
     Attributes:
         name: the method's name in :data:`METHODS` and in the records.
-        strength: the strength of the marked meshes the attack jobs use.
         max_key_attempts: trial keys tried per embedding (keys ``attempt`` 0, 1, ...).
         key_refused: the exceptions of :meth:`embed` that mean "try the next key".
         key_lists: the fields of the wrong-key record, one list entry per key.
@@ -125,9 +130,6 @@ class Method(Protocol):
     key_refused: tuple[type[BaseException], ...]
     key_lists: tuple[str, ...]
     times_preparation: bool
-
-    @property
-    def strength(self) -> float: ...
 
     def embed_role(self, strength: float) -> str:
         """The role of the embedding record at ``strength``."""
@@ -197,10 +199,6 @@ def batch_log10_pfa(coeffs, rw, params: Params, block: int = 1024) -> np.ndarray
     Pfa has its own sigma (the coefficients with |u'(1 - c w)| >= t_min) and
     the detector's H0 mean. Returns (B,) float64; 0 (Pfa = 1) for an empty band.
     """
-    import jax
-
-    from jaxmark.scheme.embedder import ratios
-
     coeffs = np.asarray(coeffs, dtype=np.float64)
     # vmap, not jit: the inner detection_ratio is jitted and cached by shape, and the
     # detector's H0 mean (a Python float from params) stays concrete.
@@ -234,39 +232,24 @@ class SpheroidalMethod:
     params: Params
     name: ClassVar[str] = DEFAULT_METHOD
     max_key_attempts: ClassVar[int] = MAX_KEY_ATTEMPTS
+    key_refused: ClassVar[tuple[type[BaseException], ...]] = (PatchError,)
     key_lists: ClassVar[tuple[str, ...]] = ("d_low", "d_high", "log10_pfa_low", "n_patches")
     times_preparation: ClassVar[bool] = True
-
-    @property
-    def key_refused(self):
-        from jaxmark.scheme.analysis import PatchError
-
-        return (PatchError,)
-
-    @property
-    def strength(self) -> float:
-        return self.params.strength
 
     def embed_role(self, strength: float) -> str:
         return embed_role(strength)
 
     def key(self, secret):
-        from jaxmark.scheme.keys import key_streams
-
         return key_streams(secret)
 
     def embed(self, mesh, secret, strength):
-        from jaxmark.scheme.watermark import embed
-
         params = self.params.replace(strength=strength)
-        marked, trace = embed(mesh, secret, params, return_trace=True)
+        marked, trace = scheme.embed(mesh, secret, params, return_trace=True)
         fields = {"iterations": len(trace.d_low) - 1, "d_low": trace.d_low[-1],
                   "d_high": trace.d_high[-1]}  # fmt: skip
         return marked, fields
 
     def prepare(self, vertices, faces):
-        from jaxmark.scheme.analysis import Analyzer
-
         an = Analyzer(len(vertices), np.asarray(faces), self.params)
         x = np.array(np.asarray(vertices)[an.vertices])
         return _Prepared(an, x, an.prepare(x))
@@ -274,13 +257,9 @@ class SpheroidalMethod:
     def _detect(self, prepared: _Prepared, streams):
         a = prepared.analyzer.analyze(prepared.x, streams, require_all=False,
                                       prepared=prepared.prepared, with_maps=False)  # fmt: skip
-        from jaxmark.scheme.watermark import detection_from_coeffs
-
-        return a, detection_from_coeffs(a.coeffs, a.patch_ids, streams, self.params)
+        return a, scheme.detection_from_coeffs(a.coeffs, a.patch_ids, streams, self.params)
 
     def detect(self, prepared, key) -> Outcome:
-        from jaxmark.scheme.analysis import PatchError
-
         try:
             a, det = self._detect(prepared, key)
         except PatchError as exc:
@@ -288,9 +267,6 @@ class SpheroidalMethod:
         return Outcome(_detection_fields(det), None, a)
 
     def detect_many(self, prepared, raw_keys):
-        from jaxmark.scheme.analysis import PatchError
-        from jaxmark.scheme.keys import key_streams
-
         rows, errors = [], 0
         for raw in raw_keys:
             try:
@@ -301,18 +277,13 @@ class SpheroidalMethod:
         return rows, {"n_patch_errors": errors}
 
     def detect_mesh(self, vertices, faces, key) -> Outcome:
-        from jaxmark.scheme.analysis import PatchError
-        from jaxmark.scheme.watermark import detect
-
         try:
-            return Outcome(_detection_fields(detect(as_mesh(vertices, faces), key, self.params)))
+            det = scheme.detect(as_mesh(vertices, faces), key, self.params)
         except PatchError as exc:
             return Outcome(_detection_fields(None), f"PatchError: {exc}")
+        return Outcome(_detection_fields(det))
 
     def score(self, outcome, n, seed):
-        from jaxmark.scheme.embedder import strengths
-        from jaxmark.scheme.statistics import batch_detection_ratio, random_watermarks
-
         a, p = outcome.evidence, self.params
         extra = {"n_patches": 0 if a is None else len(a.patch_ids)}
         if a is None or n == 0:
@@ -365,10 +336,6 @@ class ChoMethod:
     @property
     def name(self) -> str:
         return self.baseline.name
-
-    @property
-    def strength(self) -> float:
-        return self.baseline.strength
 
     def embed_role(self, strength: float) -> str:
         return baseline_embed_role(strength)
