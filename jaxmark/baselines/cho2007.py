@@ -3,7 +3,9 @@
 J.-W. Cho, R. Prost, H.-Y. Jung, "An oblivious watermarking for 3-D polygonal meshes
 using distribution of vertex norms", IEEE Trans. Signal Processing 55(1), 2007: the
 standard blind robust baseline that Konstantinides et al. (TMM 2009) compare with in
-their Table III. One bit per bin of the vertex-norm histogram:
+their Table III (this module: embedding, extraction, detection; the parameters and
+keys are in :mod:`~jaxmark.baselines.cho_params`, the histogram in
+:mod:`~jaxmark.baselines.cho_histogram`). One bit per bin of the vertex-norm histogram:
 
 1. Centre. The mesh's centre of gravity ``c``; every vertex ``v_i`` in spherical
    coordinates about it, ``rho_i = |v_i - c|`` and the direction ``(v_i - c) / rho_i``.
@@ -79,7 +81,6 @@ False
 
 from __future__ import annotations
 
-import math
 import warnings
 from dataclasses import dataclass, replace
 from typing import NamedTuple
@@ -87,6 +88,22 @@ from typing import NamedTuple
 import numpy as np
 
 from jaxmark.baselines.binomial import ChoDetection, detection_from_bits
+from jaxmark.baselines.cho_histogram import (
+    apply_k,
+    bin_statistic,
+    meets_target,
+    norm_bins,
+    search_k,
+)
+from jaxmark.baselines.cho_params import (
+    CENTRES,
+    METHODS,
+    ChoKey,
+    ChoParams,
+    ChoWarning,
+    cho_key,
+    default_payload,
+)
 from jaxmark.mesh.io import Mesh
 
 __all__ = [
@@ -106,145 +123,6 @@ __all__ = [
     "strength_for_mrms",
 ]
 
-METHODS = ("mean", "variance")
-CENTRES = ("surface", "vertex")
-_NEUTRAL = {"mean": 0.5, "variance": 1.0 / 3.0}
-_KEY_DOMAIN = 0xC4072007  # fold_in constant of this baseline's stream
-
-
-class ChoWarning(UserWarning):
-    """A bin could not carry its bit (empty, or its target out of reach)."""
-
-
-@dataclass(frozen=True)
-class ChoParams:
-    """Parameters of Cho et al.'s Methods I and II.
-
-    Attributes:
-        method: "mean" (Method I, shift the bin mean) or "variance" (Method II, change
-            the bin second moment).
-        n_bits: payload length N = number of bins (paper: 16-64; default 64).
-        alpha: strength: the distance of the target statistic from its neutral value
-            1/2 (I) or 1/3 (II); in (0, 1/2) for I, (0, 1/3) for II. Default 0.05.
-        delta_k: step of the exponent k of the histogram mapping (default 0.001).
-        max_iter: most steps of k per bin and pass (default 20,000; bit-1 steps also
-            stop before k reaches 0).
-        centre: "surface" (area-weighted surface centroid, default) or "vertex" (mean of
-            the referenced vertices); see the module docstring.
-        scramble: XOR the payload with a key-derived mask before embedding.
-        max_passes: embedding passes about the re-computed centre (1 = the paper's one).
-        pfa: false-alarm probability at which :func:`detect` decides (default 1e-9).
-    """
-
-    method: str = "mean"
-    n_bits: int = 64
-    alpha: float = 0.05
-    delta_k: float = 0.001
-    max_iter: int = 20_000
-    centre: str = "surface"
-    scramble: bool = True
-    max_passes: int = 8
-    pfa: float = 1e-9
-
-    def __post_init__(self) -> None:
-        def bad(name: str, why: str) -> None:
-            raise ValueError(f"ChoParams.{name} {why}, got {getattr(self, name)!r}")
-
-        def is_int(x) -> bool:
-            return isinstance(x, (int, np.integer)) and not isinstance(x, bool)
-
-        if self.method not in METHODS:
-            bad("method", f"must be one of {METHODS}")
-        if not is_int(self.n_bits) or self.n_bits < 1:
-            bad("n_bits", "must be a positive int")
-        if not isinstance(self.alpha, (int, float, np.floating)) or isinstance(self.alpha, bool):
-            bad("alpha", "must be a number")
-        limit = self.alpha_limit
-        if not 0.0 < self.alpha < limit:
-            bad("alpha", f"must lie in (0, {limit:.4g}) for method {self.method!r}")
-        if not (isinstance(self.delta_k, (int, float, np.floating)) and 0 < self.delta_k < 1):
-            bad("delta_k", "must lie in (0, 1)")
-        if not is_int(self.max_iter) or self.max_iter < 1:
-            bad("max_iter", "must be a positive int")
-        if self.centre not in CENTRES:
-            bad("centre", f"must be one of {CENTRES}")
-        if not isinstance(self.scramble, (bool, np.bool_)):
-            bad("scramble", "must be a bool")
-        if not is_int(self.max_passes) or self.max_passes < 1:
-            bad("max_passes", "must be a positive int")
-        if not (isinstance(self.pfa, (int, float, np.floating)) and 0 < self.pfa < 1):
-            bad("pfa", "must lie in (0, 1)")
-
-    @property
-    def alpha_limit(self) -> float:
-        """Largest meaningful alpha: both targets ``c +- alpha`` inside (0, 1)."""
-        return _NEUTRAL[self.method] if self.method in _NEUTRAL else math.inf
-
-    @property
-    def neutral(self) -> float:
-        """The statistic of a uniform bin: 1/2 (mean, I) or 1/3 (second moment, II)."""
-        return _NEUTRAL[self.method]
-
-    def replace(self, **changes) -> ChoParams:
-        return replace(self, **changes)
-
-
-# --------------------------------------------------------------------------------------
-# keys
-
-
-class ChoKey:
-    """Key material of one secret for this baseline (derive once, use many times).
-
-    Made by :func:`cho_key`; holds the seed of the key's numpy stream and never shows it.
-    """
-
-    __slots__ = ("_words",)
-
-    def __init__(self, words) -> None:
-        self._words = tuple(int(w) for w in np.asarray(words, dtype=np.uint32).ravel())
-
-    def _streams(self, n_bits: int) -> tuple[np.ndarray, np.ndarray]:
-        payload_seq, mask_seq = np.random.SeedSequence(self._words).spawn(2)
-        payload = np.random.default_rng(payload_seq).integers(0, 2, n_bits, dtype=np.uint8)
-        mask = np.random.default_rng(mask_seq).integers(0, 2, n_bits, dtype=np.uint8)
-        return payload, mask
-
-    def __repr__(self) -> str:
-        return "ChoKey(<key>)"
-
-    __str__ = __repr__
-
-
-def cho_key(key) -> ChoKey:
-    """Key material from a secret (``str``/``bytes``/``int``), a JAX PRNG key (typed, or raw
-    uint32 (2,)), jaxmark's ``KeyStreams`` (its ``watermark`` stream) or a ChoKey.
-
-    A secret goes through :func:`jaxmark.derive_key` (PBKDF2, the package's one key
-    derivation); this baseline's stream is ``jax.random.fold_in(key, 0xC4072007)``, so it
-    is independent of the streams jaxmark's own scheme draws from the same secret.
-    """
-    if isinstance(key, ChoKey):
-        return key
-    import jax
-
-    from jaxmark.scheme.keys import KeyStreams, _as_key
-
-    base = key.watermark if isinstance(key, KeyStreams) else _as_key(key)
-    k = jax.random.fold_in(base, _KEY_DOMAIN)
-    return ChoKey(np.asarray(jax.random.key_data(k), dtype=np.uint32))
-
-
-def default_payload(key, n_bits: int = 64) -> np.ndarray:
-    """The key's default payload: ``n_bits`` fair coins (uint8 0/1)."""
-    if isinstance(n_bits, bool) or not isinstance(n_bits, (int, np.integer)) or n_bits < 1:
-        raise ValueError(f"n_bits must be a positive int, got {n_bits!r}")
-    return cho_key(key)._streams(int(n_bits))[0]
-
-
-# --------------------------------------------------------------------------------------
-# geometry
-
 
 def _check_mesh(mesh) -> Mesh:
     if not isinstance(mesh, Mesh):
@@ -258,137 +136,6 @@ def _params(params) -> ChoParams:
     if not isinstance(params, ChoParams):
         raise TypeError(f"params must be a ChoParams, got {type(params).__name__}")
     return params
-
-
-def _centre(vertices: np.ndarray, faces: np.ndarray, ref: np.ndarray, kind: str) -> np.ndarray:
-    if kind == "vertex":
-        return vertices[ref].mean(axis=0)
-    a = vertices[faces[:, 0]]
-    u = vertices[faces[:, 1]] - a
-    w = vertices[faces[:, 2]] - a
-    cx = u[:, 1] * w[:, 2] - u[:, 2] * w[:, 1]
-    cy = u[:, 2] * w[:, 0] - u[:, 0] * w[:, 2]
-    cz = u[:, 0] * w[:, 1] - u[:, 1] * w[:, 0]
-    area = np.sqrt(cx * cx + cy * cy + cz * cz)  # twice the face areas
-    total = area.sum()
-    if not total > 0:
-        return vertices[ref].mean(axis=0)
-    return (area @ (3.0 * a + u + w)) / (3.0 * total)  # area-weighted face barycentres
-
-
-class _Bins(NamedTuple):
-    centre: np.ndarray  # (3,)
-    offset: np.ndarray  # (r, 3) v - c for the referenced vertices
-    rho: np.ndarray  # (r,)
-    index: np.ndarray  # (r,) bin of each referenced vertex, -1 for none
-    lo: np.ndarray  # (N,) lower edge of each bin
-    width: float
-    counts: np.ndarray  # (N,) vertices per bin
-
-
-def _bins(vertices: np.ndarray, faces: np.ndarray, ref: np.ndarray, p: ChoParams) -> _Bins:
-    c = _centre(vertices, faces, ref, p.centre)
-    offset = vertices[ref] - c
-    rho = np.sqrt(np.einsum("ij,ij->i", offset, offset))
-    rmin, rmax = float(rho.min()), float(rho.max())
-    n = p.n_bits
-    if not rmax > rmin or not math.isfinite(rmax - rmin):
-        raise ValueError("all vertex norms are equal: the norm histogram has no bins")
-    width = (rmax - rmin) / n
-    index = np.floor((rho - rmin) / width).astype(np.int64)
-    np.clip(index, 0, n - 1, out=index)
-    index[(rho <= rmin) | (rho >= rmax)] = -1
-    lo = rmin + width * np.arange(n, dtype=np.float64)
-    counts = np.bincount(index[index >= 0], minlength=n)
-    return _Bins(c, offset, rho, index, lo, width, counts)
-
-
-def _normalised(b: _Bins, sel: np.ndarray) -> np.ndarray:
-    """x in [0, 1] for the vertices ``sel`` (which must lie in bins)."""
-    x = (b.rho[sel] - b.lo[b.index[sel]]) / b.width
-    return np.clip(x, 0.0, 1.0)
-
-
-def _mapped_statistic(x: np.ndarray, k: np.ndarray, method: str) -> np.ndarray:
-    """Per-vertex contribution to the bin statistic after mapping with per-vertex k."""
-    if method == "mean":
-        return x**k
-    y = np.abs(2.0 * x - 1.0)
-    return y ** (2.0 * k)  # (sign(y)|y|^k)^2
-
-
-def _map(x: np.ndarray, k: np.ndarray, method: str) -> np.ndarray:
-    if method == "mean":
-        return x**k
-    y = 2.0 * x - 1.0
-    return 0.5 * (np.sign(y) * np.abs(y) ** k + 1.0)
-
-
-def _bin_statistic(b: _Bins, method: str) -> np.ndarray:
-    """Mean (I) or second moment of ``2x - 1`` (II) per bin; NaN for empty bins."""
-    sel = np.flatnonzero(b.index >= 0)
-    x = _normalised(b, sel)
-    contrib = _mapped_statistic(x, np.ones_like(x), method)
-    sums = np.bincount(b.index[sel], weights=contrib, minlength=len(b.lo))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(b.counts > 0, sums / np.maximum(b.counts, 1), np.nan)
-
-
-def _meets(stat: np.ndarray, bits: np.ndarray, p: ChoParams) -> np.ndarray:
-    c = p.neutral
-    up = stat >= c + p.alpha
-    down = stat <= c - p.alpha
-    return np.where(bits == 1, up, down)
-
-
-def _search_k(b: _Bins, bits: np.ndarray, active: np.ndarray, p: ChoParams):
-    """The paper's k for every active bin: first step j with the target met.
-
-    k_j = 1 - j delta_k (bit 1, j < 1/delta_k) or 1 + j delta_k (bit 0), j <= max_iter.
-    The mapped statistic is non-increasing in k, so "target met at step j" is monotone
-    in j and a bisection over j returns exactly the first such step. Returns
-    ``(k (N,), reached (N,))``; bins not active keep k = 1.
-    """
-    n = len(b.lo)
-    sign = np.where(bits == 1, -1.0, 1.0)
-    j_max = np.full(n, p.max_iter, dtype=np.int64)
-    j_max[bits == 1] = min(p.max_iter, math.floor((1.0 - 1e-9) / p.delta_k))
-    target = np.where(bits == 1, p.neutral + p.alpha, p.neutral - p.alpha)
-    sel = np.flatnonzero((b.index >= 0) & active[np.maximum(b.index, 0)])
-    x = _normalised(b, sel)
-    idx = b.index[sel]
-    cnt = np.maximum(b.counts, 1)
-
-    def met(j: np.ndarray) -> np.ndarray:
-        k = 1.0 + sign * j * p.delta_k
-        s = np.bincount(idx, weights=_mapped_statistic(x, k[idx], p.method), minlength=n) / cnt
-        return np.where(bits == 1, s >= target, s <= target)
-
-    lo = np.zeros(n, dtype=np.int64)  # target not met at lo (active bins fail at j = 0)
-    hi = j_max.copy()
-    reached = met(hi) & active
-    while True:
-        open_ = active & reached & (hi - lo > 1)
-        if not open_.any():
-            break
-        mid = (lo + hi) // 2
-        ok = met(mid)
-        hi = np.where(open_ & ok, mid, hi)
-        lo = np.where(open_ & ~ok, mid, lo)
-    k = np.where(active, 1.0 + sign * hi * p.delta_k, 1.0)
-    return k, reached | ~active
-
-
-def _apply(b: _Bins, k: np.ndarray, p: ChoParams) -> np.ndarray:
-    """New positions (r, 3) of the referenced vertices after mapping with per-bin k."""
-    sel = np.flatnonzero((b.index >= 0) & (k[np.maximum(b.index, 0)] != 1.0))
-    out = b.centre + b.offset
-    if len(sel) == 0:
-        return out
-    x_new = _map(_normalised(b, sel), k[b.index[sel]], p.method)
-    rho_new = b.lo[b.index[sel]] + b.width * x_new
-    out[sel] = b.centre + b.offset[sel] * (rho_new / b.rho[sel])[:, None]
-    return out
 
 
 # --------------------------------------------------------------------------------------
@@ -435,7 +182,7 @@ class ChoExtraction(NamedTuple):
 
 def _payload_bits(payload, key: ChoKey, n_bits: int) -> np.ndarray:
     if payload is None:
-        return key._streams(n_bits)[0]
+        return key.streams(n_bits)[0]
     a = np.asarray(payload)
     if a.ndim != 1 or a.size != n_bits:
         raise ValueError(f"payload must be {n_bits} bits (ChoParams.n_bits), got shape {a.shape}")
@@ -449,7 +196,7 @@ def _payload_bits(payload, key: ChoKey, n_bits: int) -> np.ndarray:
 def _coded(payload: np.ndarray, key: ChoKey, p: ChoParams) -> np.ndarray:
     if not p.scramble:
         return payload
-    return payload ^ key._streams(p.n_bits)[1]
+    return payload ^ key.streams(p.n_bits)[1]
 
 
 def _referenced(mesh: Mesh) -> np.ndarray:
@@ -480,24 +227,24 @@ def embed(mesh: Mesh, key, payload=None, params: ChoParams | None = None, *, ret
     faces = np.asarray(mesh.faces)
     ref = _referenced(mesh)
     vertices = np.array(mesh.vertices, dtype=np.float64)
-    b = _bins(vertices, faces, ref, p)
+    b = norm_bins(vertices, faces, ref, p)
     c0, span = b.centre.copy(), float(b.rho.max() - b.rho.min())
     k_first = None
     unreached: set[int] = set()
     passes = 0
     for _ in range(p.max_passes):
-        active = ~_meets(_bin_statistic(b, p.method), bits, p) & (b.counts > 0)
+        active = ~meets_target(bin_statistic(b, p.method), bits, p) & (b.counts > 0)
         if not active.any():
             break
-        k, reached = _search_k(b, bits, active, p)
+        k, reached = search_k(b, bits, active, p)
         unreached.update(int(i) for i in np.flatnonzero(~reached))
         if k_first is None:
             k_first = k
-        vertices[ref] = _apply(b, k, p)
+        vertices[ref] = apply_k(b, k, p)
         passes += 1
-        b = _bins(vertices, faces, ref, p)
-    stat = _bin_statistic(b, p.method)
-    met = _meets(stat, bits, p)
+        b = norm_bins(vertices, faces, ref, p)
+    stat = bin_statistic(b, p.method)
+    met = meets_target(stat, bits, p)
     margin = (stat - p.neutral) * (2.0 * bits - 1.0) - p.alpha
     empty = tuple(int(i) for i in np.flatnonzero(b.counts == 0))
     if empty:
@@ -540,13 +287,13 @@ def extract(mesh: Mesh, key, params: ChoParams | None = None) -> ChoExtraction:
     mesh = _check_mesh(mesh)
     p = _params(params)
     k_mat = cho_key(key)
-    b = _bins(
+    b = norm_bins(
         np.asarray(mesh.vertices, dtype=np.float64), np.asarray(mesh.faces), _referenced(mesh), p
     )
-    stat = _bin_statistic(b, p.method)
+    stat = bin_statistic(b, p.method)
     with np.errstate(invalid="ignore"):
         coded = (stat > p.neutral).astype(np.uint8)
-    bits = coded ^ k_mat._streams(p.n_bits)[1] if p.scramble else coded
+    bits = coded ^ k_mat.streams(p.n_bits)[1] if p.scramble else coded
     return ChoExtraction(bits=bits, statistic=stat)
 
 
@@ -576,14 +323,14 @@ def detect_many(
     """
     mesh = _check_mesh(mesh)
     p = _params(params)
-    b = _bins(
+    b = norm_bins(
         np.asarray(mesh.vertices, dtype=np.float64), np.asarray(mesh.faces), _referenced(mesh), p
     )
     with np.errstate(invalid="ignore"):
-        coded = (_bin_statistic(b, p.method) > p.neutral).astype(np.uint8)
+        coded = (bin_statistic(b, p.method) > p.neutral).astype(np.uint8)
     out = []
     for key in keys:
-        payload, mask = cho_key(key)._streams(p.n_bits)
+        payload, mask = cho_key(key).streams(p.n_bits)
         bits = coded ^ mask if p.scramble else coded
         out.append(detection_from_bits(bits, payload, p.pfa if pfa is None else pfa))
     return out
