@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from jaxmark.evaluate.summary import CellData
-from jaxmark.evaluate.tables import _heading, _row_label, mesh_order
+from jaxmark.evaluate.tables import attack_label, mesh_heading, mesh_order
 
 __all__ = ["plot_histograms", "plot_pfa_threshold", "plot_roc", "write_plots"]
 
@@ -75,7 +75,7 @@ def plot_roc(cells: dict, mesh: str, path: Path, h0: str = "full") -> Path:
             continue
         d0, _ = cell.sample(h0)
         curve = gaussian_roc(d0, cell.h1)
-        label = _row_label(attack)
+        label = attack_label(attack)
         if curve is not None:
             lines = ax.plot(curve[0], curve[1], lw=1.2, label=label)
             lowest = min(lowest, float(np.min(np.maximum(curve[0], -60))))
@@ -99,7 +99,7 @@ def plot_roc(cells: dict, mesh: str, path: Path, h0: str = "full") -> Path:
     ax.set_ylim(lowest, 0.05)
     ax.set_xlabel("log10 Pfa (false alarm)")
     ax.set_ylabel("log10 Pfr (false rejection)")
-    ax.set_title(f"{_heading(mesh)}: ROC of D_L (lines: Gaussian fits; dots: measured)")
+    ax.set_title(f"{mesh_heading(mesh)}: ROC of D_L (lines: Gaussian fits; dots: measured)")
     ax.legend(fontsize=7, loc="lower left")
     fig.savefig(path, dpi=110)
     return path
@@ -139,11 +139,11 @@ def plot_histograms(cells: dict, mesh: str, path: Path) -> Path:
                         label=f"N({m:.3f}, {s:.3g}²)")  # fmt: skip
         if top > 0:  # linear pdf scale set by H0; a narrow H1 peak is clipped
             ax.set_ylim(0, 1.6 * top)
-        ax.set_title(_row_label(attack), fontsize=9)
+        ax.set_title(attack_label(attack), fontsize=9)
         ax.set_xlabel("D_L", fontsize=8)
         ax.tick_params(labelsize=7)
         ax.legend(fontsize=6)
-    fig.suptitle(f"{_heading(mesh)}: pdf of D_L under H0 and H1, fitted Gaussians (Fig. 8)")
+    fig.suptitle(f"{mesh_heading(mesh)}: pdf of D_L under H0 and H1, fitted Gaussians (Fig. 8)")
     fig.savefig(path, dpi=100)
     return path
 
@@ -162,10 +162,11 @@ def plot_pfa_threshold(cells: dict, meshes, path: Path) -> Path:
         if d.size < 2:
             continue
         surv = 1.0 - np.arange(d.size) / d.size
-        lines = ax.plot(d, np.log10(surv), lw=1.5, label=f"{_heading(mesh)} measured ({d.size})")
+        label = f"{mesh_heading(mesh)} measured ({d.size})"
+        lines = ax.plot(d, np.log10(surv), lw=1.5, label=label)
         m, s = d.mean(), d.std(ddof=1)
         ax.plot(t, _log10_ndtr(-(t - m) / s), "--", lw=1, color=lines[0].get_color(),
-                label=f"{_heading(mesh)} N({m:.3f}, {s:.3f}²)")  # fmt: skip
+                label=f"{mesh_heading(mesh)} N({m:.3f}, {s:.3f}²)")  # fmt: skip
     ax.set_ylim(-20, 0.2)
     ax.set_xlabel("threshold T on D_L")
     ax.set_ylabel("log10 Pfa(T)")

@@ -27,11 +27,13 @@ __all__ = [
     "PAPER_TABLE_I",
     "PAPER_TABLE_II",
     "PAPER_TABLE_III",
+    "attack_label",
     "baseline_mrms_table",
     "ber_table",
     "details_table",
     "format_log10",
     "format_value",
+    "mesh_heading",
     "mesh_order",
     "paper_letter",
     "table_one",
@@ -151,11 +153,13 @@ def mesh_order(meshes: Sequence[str]) -> list[str]:
     return known + [m for m in meshes if m not in PAPER_MESHES]
 
 
-def _heading(mesh: str) -> str:
+def mesh_heading(mesh: str) -> str:
+    """A mesh's column heading: the paper's name of it, else its file stem."""
     return PAPER_MESHES.get(mesh, mesh)
 
 
-def _row_label(attack: str) -> str:
+def attack_label(attack: str) -> str:
+    """An attack's row label: the paper's (Tables I and III), else its preset name."""
     letter = paper_letter(attack)
     return PAPER_ATTACK_LABELS[letter] if letter else TABLE3_LABELS.get(attack, attack)
 
@@ -178,12 +182,12 @@ def table_one(summary: dict, h0: str = "full", paper: bool = True) -> str:
     meshes = mesh_order(list(dict.fromkeys(c["mesh"] for c in summary["cells"])))
     attacks = list(dict.fromkeys(c["attack"] for c in summary["cells"]))
     lines = [
-        "| attack | " + " | ".join(_heading(m) for m in meshes) + " |",
+        "| attack | " + " | ".join(mesh_heading(m) for m in meshes) + " |",
         "|---|" + "---|" * len(meshes),
     ]
     for a in attacks:
         letter = paper_letter(a)
-        row = [_row_label(a)]
+        row = [attack_label(a)]
         for m in meshes:
             c = cells.get((m, a))
             fig = PAPER_TABLE_I[letter].get(m) if letter else None
@@ -206,7 +210,7 @@ def table_two(summary: dict) -> str:
     strengths = list(dict.fromkeys(e["strength"] for e in emb))
     index = {(e["mesh"], e["strength"]): e for e in emb}
     lines = [
-        "| c_nm | " + " | ".join(_heading(m) for m in meshes) + " |",
+        "| c_nm | " + " | ".join(mesh_heading(m) for m in meshes) + " |",
         "|---|" + "---|" * len(meshes),
     ]
     for c in strengths:
@@ -227,11 +231,11 @@ def ber_table(cells: list) -> str:
     meshes = mesh_order(list(dict.fromkeys(c["mesh"] for c in cells)))
     attacks = list(dict.fromkeys(c["attack"] for c in cells))
     lines = [
-        "| attack | " + " | ".join(_heading(m) for m in meshes) + " |",
+        "| attack | " + " | ".join(mesh_heading(m) for m in meshes) + " |",
         "|---|" + "---|" * len(meshes),
     ]
     for a in attacks:
-        row = [_row_label(a)]
+        row = [attack_label(a)]
         for m in meshes:
             c = index.get((m, a))
             b = None if c is None or not c["trials"] else c.get("ber")
@@ -250,7 +254,7 @@ def baseline_mrms_table(embeddings: list) -> str:
     alphas = list(dict.fromkeys(e["strength"] for e in embeddings))
     index = {(e["mesh"], e["strength"]): e for e in embeddings}
     lines = [
-        "| alpha | " + " | ".join(_heading(m) for m in meshes) + " |",
+        "| alpha | " + " | ".join(mesh_heading(m) for m in meshes) + " |",
         "|---|" + "---|" * len(meshes),
     ]
     for a in alphas:
@@ -296,7 +300,7 @@ def details_table(summary: dict) -> str:
     for c in summary["cells"]:
         h1, f, b = c["h1"], c["h0"]["full"], c["h0"]["batch"]
         lines.append(
-            f"| {_heading(c['mesh'])} | {_row_label(c['attack'])} | {c['trials']} "
+            f"| {mesh_heading(c['mesh'])} | {attack_label(c['attack'])} | {c['trials']} "
             f"| {_pm(h1['mean'], h1['std'])} ({h1['n_failed']}) "
             f"| {_pm(f['mean'], f['std'])} ({f['n']}) | {eers(f)} "
             f"| {_pm(b['mean'], b['std'])} ({b['n']}) | {eers(b)} "
@@ -320,7 +324,7 @@ def timing_table(timings: dict) -> str:
     ]
     meshes = mesh_order(list(timings))
     lines = [
-        "| seconds (median) | " + " | ".join(_heading(m) for m in meshes) + " |",
+        "| seconds (median) | " + " | ".join(mesh_heading(m) for m in meshes) + " |",
         "|---|" + "---|" * len(meshes),
     ]
     for k, label in keys:
