@@ -7,9 +7,13 @@ import numpy as np
 import pytest
 
 import jaxmark  # noqa: F401  (float64)
+import jaxmark.evaluate.trials as trials_mod
 from jaxmark import Params, SmoothingParams
 from jaxmark.attacks import LIRIS_ATTACKS, PAPER_ATTACKS
+from jaxmark.evaluate.methods import ChoMethod, Method, SpheroidalMethod, method_for
 from jaxmark.evaluate.trials import (
+    AttackJob,
+    EmbedJob,
     Settings,
     batch_log10_pfa,
     derive_seed,
@@ -95,3 +99,21 @@ def test_batch_log10_pfa_is_each_sequence_exact_pfa():
         assert float(ref.d_low) == pytest.approx(float(d_low[b]), abs=1e-12)
         assert got[b] == pytest.approx(float(ref.log10_pfa_low), rel=1e-9, abs=1e-12)
     assert np.all(got < 0) and np.unique(got).size == 200
+
+
+def test_one_job_runner_for_every_method():
+    """The scheme and the baselines go through the same two job functions, each method
+    behind its :class:`Method` adapter (the twin runners of each had drifted apart)."""
+    members = [n for n in vars(Method) if not n.startswith("_")]
+    members += list(Method.__annotations__)
+    s = Settings(Params(n_patches=3, n_high=8))
+    sph = method_for(EmbedJob("m", 0, 0.01, s))
+    cho = method_for(AttackJob("m", "A_similarity", 0, 0, s, method="cho-mean"))
+    assert isinstance(sph, SpheroidalMethod) and isinstance(cho, ChoMethod)
+    for m in (sph, cho):
+        missing = [n for n in members if not hasattr(m, n)]
+        assert not missing, (m.name, missing)
+    assert (sph.name, cho.name) == ("spheroidal", "cho-mean")
+    assert (sph.embed_role(0.01), cho.embed_role(0.05)) == ("embed c=0.01", "embed alpha=0.05")
+    assert sph.params is s.params and cho.baseline.params.n_bits == 64
+    assert not [n for n in dir(trials_mod) if n.startswith("run_baseline")]
