@@ -40,9 +40,12 @@ class Params:
         min_centre_separation: a candidate patch whose centre is closer to an
             accepted one than this fraction of the sum of their radii is skipped
             (heavily overlapping patches make the joint embedding ill-conditioned).
-        fold_ratio: a candidate patch is rejected when a face inside it has a
-            parameter-plane area below this fraction of its surface area (a
-            folded or crushed chart).
+        fold_ratio: a candidate patch is skipped when the faces of its region whose
+            chart image is reversed weigh more than this fraction of the others (a
+            folded chart: another sheet, or the surface turning over).
+        min_coherence: a candidate is skipped when the mean normal of the surface
+            in its window, |int w n dA| / int w dA, is below this (two sheets or a
+            sharp fold in the window).
         n_candidates: candidate patches drawn from the key.
         smoothing: how the analysis copy is smoothed.
         heat_time: the heat method's time step t on the unit-radius smoothed mesh
@@ -68,7 +71,8 @@ class Params:
     radius_max: float = 0.9
     taper: float = 0.1
     min_centre_separation: float = 0.75
-    fold_ratio: float = 0.05
+    fold_ratio: float = 0.01
+    min_coherence: float = 0.5
     n_candidates: int = 128
     smoothing: SmoothingParams = field(default_factory=SmoothingParams)
     heat_time: float | None = None
