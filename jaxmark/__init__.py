@@ -50,6 +50,7 @@ from jaxmark.mesh.io import Mesh, MeshError, load_mesh, save_mesh  # noqa: E402
 from jaxmark.mesh.procedural import bumpy_blob, bumpy_torus  # noqa: E402
 from jaxmark.mesh.smoothing import SmoothingParams  # noqa: E402
 from jaxmark.scheme.analysis import PatchError  # noqa: E402
+from jaxmark.scheme.embedder import EmbeddingError  # noqa: E402
 from jaxmark.scheme.keys import derive_key, key_streams  # noqa: E402
 from jaxmark.scheme.params import Params  # noqa: E402
 from jaxmark.scheme.watermark import Detection, EmbedTrace, detect, embed  # noqa: E402
@@ -62,6 +63,7 @@ __all__ = [
     "Mesh",
     "MeshError",
     "Params",
+    "EmbeddingError",
     "PatchError",
     "SmoothingParams",
     "bumpy_blob",

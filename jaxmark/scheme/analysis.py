@@ -1,81 +1,54 @@
 """The blind analysis of a mesh with a key (Sections IV.A-C), shared by the
-embedder and the detector, as a function of the SURFACE.
+embedder and the detector.
 
 ``Analyzer`` holds what depends only on the connectivity (the analysed
-component); ``Analyzer.analyze(X, streams)`` runs, for vertex positions X:
+component, the hole filling, the smoothing operator); ``Analyzer.analyze(X,
+streams)`` runs, for vertex positions X of that connectivity:
 
-1. the normalization frame from the moments of the enclosed volume
-   (:mod:`jaxmark.mesh.frame`);
-2. the key's candidate patches, tried in order, until K are accepted: a local
-   frame from area integrals of the surface (:mod:`jaxmark.scheme.layout`), a
-   chart that follows the surface's curvature and its connected region
-   (:mod:`jaxmark.scheme.charts`);
-3. the coefficients by quadrature of the spheroidal height u over each patch's
-   triangles, every quantity evaluated at each quadrature point from its own
-   position (:mod:`jaxmark.scheme.sampling`).
+1. smoothing of the hole-filled copy, the normalization frame from it (IV.A);
+2. heat-geodesic precomputation on the smoothed normalized copy;
+3. the key's candidate patches, tried in order, until K charts are accepted (IV.B);
+4. the spheroidal heights u of the ORIGINAL normalized vertices (eq. 28) and
+   each patch's linear map B, so that its coefficients are B @ u (IV.C).
 
-No vertex count, degree, edge length or index reaches the coefficients: a new
-tessellation of the same surface gives the same analysis up to quadrature
-error. Every step is deterministic: the same positions and key give
-bit-identical coefficients.
+Every step is deterministic: the same positions and key give bit-identical
+coefficients.
 """
 
 from __future__ import annotations
 
 from typing import NamedTuple
 
-import jax
-import jax.numpy as jnp
 import numpy as np
 
 from jaxmark.mesh.frame import Frame, normalization_frame
-from jaxmark.mesh.geometry import connected_components
-from jaxmark.scheme.charts import patch_faces
-from jaxmark.scheme.layout import (
-    PatchFrame,
-    Surface,
-    draw_candidates,
-    frame_of_surface,
-    place_frame,
-)
+from jaxmark.mesh.geodesics import HeatGeodesics
+from jaxmark.mesh.geometry import connected_components, face_normals_areas
+from jaxmark.mesh.holes import fill_holes
+from jaxmark.mesh.smoothing import Smoother
+from jaxmark.scheme.charts import build_chart
+from jaxmark.scheme.layout import RayCaster, draw_candidates
 from jaxmark.scheme.params import Params
-from jaxmark.scheme.sampling import (
-    PatchMap,
-    analysed_indices,
-    frame_sensitivity,
-    patch_coefficients,
-    patch_map,
-)
-from jaxmark.spheroidal.coordinates import cartesian_to_jacobi, du_direction
+from jaxmark.scheme.sampling import PatchMap, analysed_indices, patch_coefficients, patch_map
+from jaxmark.spheroidal.coordinates import cartesian_to_jacobi
 from jaxmark.spheroidal.legendre import n_coefs
-
-
-class Patch(NamedTuple):
-    """One accepted patch: its candidate id, key point and reference direction,
-    local frame and faces."""
-
-    candidate: int
-    point: np.ndarray
-    reference: np.ndarray
-    frame: PatchFrame
-    faces: np.ndarray
 
 
 class Analysis(NamedTuple):
     """What the analysis of one mesh with one key gives.
 
     Attributes:
-        frame: the normalization frame.
+        frame: the normalization frame (from the smoothed copy).
         patch_ids: (K,) indices of the accepted candidates (they pick the rows
             of the key's watermark sequences).
         radii: (K,) L_M of the accepted patches.
-        centres: (K, 3) centres in the normalized frame.
+        centres: (K, 3) centres on the smoothed normalized mesh.
         coeffs: (K, (N_H+1)^2) coefficients; only n >= 1, n + m even are nonzero.
-        maps: per patch, the derivative of its coefficients with respect to the
-            vertices' u (None until :meth:`Analyzer.with_maps`).
+        maps: per patch, the linear map from u to its coefficients (None when the
+            analysis was run without them: see :meth:`Analyzer.with_maps`).
         jacobi: (lam, phi, u) of the analysed vertices, each (n,), in the frame.
-        patches: the accepted :class:`Patch` es.
-        normalized: (n, 3) the analysed vertices in the normalized frame.
+        smoothed: (n_filled, 3) the smoothed normalized copy (filled mesh).
+        charts: the accepted patches' charts.
     """
 
     frame: Frame
@@ -83,10 +56,10 @@ class Analysis(NamedTuple):
     radii: np.ndarray
     centres: np.ndarray
     coeffs: np.ndarray
-    maps: list | None
+    maps: list
     jacobi: tuple
-    patches: tuple
-    normalized: np.ndarray
+    smoothed: np.ndarray
+    charts: tuple = ()
 
 
 PATCH_SCALES = (1.0, 0.85, 0.7)
@@ -96,8 +69,11 @@ class Prepared(NamedTuple):
     """The key-independent part of an analysis (see :meth:`Analyzer.prepare`)."""
 
     frame: Frame
-    normalized: np.ndarray
-    surface: Surface
+    smoothed: np.ndarray
+    normals: np.ndarray
+    areas: np.ndarray
+    geodesics: HeatGeodesics
+    rays: object
     jacobi: tuple
 
 
@@ -108,13 +84,17 @@ class PatchError(ValueError):
 class Analyzer:
     """Connectivity-dependent parts of the analysis, built once per mesh.
 
+    Args:
+        n_vertices: vertex count of the mesh (unreferenced vertices included).
+        faces: (m, 3) faces.
+        params: the scheme's parameters.
+
     Only the largest connected component is analysed (and watermarked);
     ``self.vertices`` are its vertex indices in the mesh.
     """
 
     def __init__(self, n_vertices: int, faces: np.ndarray, params: Params):
         self.params = params
-        faces = np.asarray(faces, dtype=np.int64)
         labels = connected_components(n_vertices, faces)
         face_label = labels[faces[:, 0]]
         main = np.bincount(face_label).argmax()
@@ -128,39 +108,81 @@ class Analyzer:
                 f"mesh has {len(self.vertices)} vertices in its largest component; "
                 "the scheme needs at least 200"
             )
+        self.fill = fill_holes(len(self.vertices), self.faces)
+        self.smoother = Smoother(self.fill.n_vertices, self.fill.faces, params.smoothing)
         self.rows = analysed_indices(params.n_high)
 
     def prepare(self, x: np.ndarray) -> Prepared:
-        """The key-independent part of the analysis of positions x (n, 3): the frame,
-        the normalized surface and its spheroidal coordinates."""
-        frame = normalization_frame(x, self.faces)
-        y = frame.apply(np.asarray(x, dtype=np.float64))
-        lam, phi, u = (np.asarray(a) for a in cartesian_to_jacobi(y, self.params.eps))
-        return Prepared(frame=frame, normalized=y, surface=Surface(y, self.faces),
-                        jacobi=(lam, phi, u))  # fmt: skip
-
-    def _place(self, surface, cand, unit):
-        """Try the candidates in order; the accepted patches (at most K)."""
+        """The key-independent part of the analysis of positions x (n, 3): smoothing,
+        frame, heat-geodesic factorization, ray caster, spheroidal coordinates."""
         p = self.params
-        patches = []
+        smooth = self.smoother(self.fill.lift @ x)
+        frame = normalization_frame(smooth, self.fill.faces)
+        y = frame.apply(smooth)
+        normals, areas = face_normals_areas(y, self.fill.faces)
+        lam, phi, u = (np.asarray(a) for a in cartesian_to_jacobi(frame.apply(x), p.eps))
+        try:
+            geodesics = HeatGeodesics(y, self.fill.faces, p.heat_time)
+        except ValueError as exc:
+            # Seen on rare attacked meshes (slivers after simplification): no chart can
+            # be built, so no patch can be placed; detection reports that as a miss.
+            raise PatchError(f"no patch can be placed: {exc}") from exc
+        return Prepared(
+            frame=frame,
+            smoothed=y,
+            normals=normals,
+            areas=areas,
+            geodesics=geodesics,
+            rays=RayCaster(y, self.fill.faces),
+            jacobi=(lam, phi, u),
+        )
+
+    def _place(self, pr, cand, unit):
+        """Try the candidates in order; (candidate ids, charts) of the accepted ones."""
+        p = self.params
+        y = pr.smoothed
+        ids, charts = [], []
         for j in range(p.n_candidates):
-            r = cand.radii[j] * unit
-            fr = place_frame(surface, cand.points[j], cand.references[j], r, p.min_coherence)
-            if isinstance(fr, str):
+            hit = pr.rays.first_hit(cand.directions[j])
+            if hit is None:
                 continue
+            face, bary, _ = hit
+            centre = bary @ y[self.fill.faces[face]]
+            r = cand.radii[j] * unit
             if any(
-                np.linalg.norm(fr.centre - q.frame.centre)
-                < p.min_centre_separation * (r + q.frame.radius)
-                for q in patches
+                np.linalg.norm(centre - c.centre) < p.min_centre_separation * (r + c.radius)
+                for c in charts
             ):
                 continue
-            faces, _ = patch_faces(surface, fr, p.fold_ratio)
-            if faces is None:
+            ref_point = self._reference_point(pr, cand.directions[j], cand.references[j], centre, r)
+            if ref_point is None:
                 continue
-            patches.append(Patch(j, cand.points[j], cand.references[j], fr, faces))
-            if len(patches) == p.n_patches:
+            chart = build_chart(
+                y, self.fill.faces, pr.normals, pr.areas, pr.geodesics, face, bary, r,
+                ref_point, p.fold_ratio,
+            )  # fmt: skip
+            if chart is None:
+                continue
+            ids.append(j)
+            charts.append(chart)
+            if len(charts) == p.n_patches:
                 break
-        return patches
+        return ids, charts
+
+    def _reference_point(self, pr, direction, reference, centre, radius):
+        """The key's zero-angle point: the first hit of the centre's ray tilted toward
+        ``reference`` by about radius / 2 along the surface; None on a miss."""
+        t = reference - (reference @ direction) * direction
+        nt = np.linalg.norm(t)
+        if nt < 1e-9:
+            return None
+        angle = 0.5 * radius / max(np.linalg.norm(centre), 1e-9)
+        d = np.cos(angle) * direction + np.sin(angle) * t / nt
+        hit = pr.rays.first_hit(d)
+        if hit is None:
+            return None
+        face, bary, _ = hit
+        return bary @ pr.smoothed[self.fill.faces[face]]
 
     def analyze(
         self, x, streams, require_all: bool = True, prepared=None, with_maps: bool = True
@@ -171,80 +193,59 @@ class Analyzer:
         error; without it (detection of a possibly attacked mesh) the patches
         that could be placed are used, each keeping its own watermark row.
         ``prepared`` (from :meth:`prepare` on the same x) lets many keys share
-        the key-independent work; ``with_maps`` also computes each patch's
-        derivative map (the embedder's step needs it, detection not).
+        the key-independent work. The coefficients come from the reduced face
+        quadrature (:func:`patch_coefficients`) in either case; ``with_maps``
+        also assembles each patch's B (the embedder needs it, detection not),
+        which costs about five times as much.
         """
         p = self.params
         pr = self.prepare(x) if prepared is None else prepared
+        y = pr.smoothed
         cand = draw_candidates(streams, p.n_candidates, p.radius_min, p.radius_max)
-        # L_M in units of the radius of K equal discs covering the surface.
-        unit = np.sqrt(pr.surface.total_area / (np.pi * p.n_patches))
-        # Where K patches do not fit, the same candidates are tried again with all
-        # radii scaled down; embedding and detection follow the same sequence, and
-        # detection falls back to the first scale's partial layout.
+        # L_M in units of the radius of K equal discs covering the smoothed surface.
+        unit = np.sqrt(pr.areas.sum() / (np.pi * p.n_patches))
+        # Where K patches do not fit (thin shapes: the horse), the same candidates are
+        # tried again with all radii scaled down; embedding and detection follow the
+        # same sequence, and detection falls back to the first scale's partial layout.
         first = None
         for scale in PATCH_SCALES:
-            patches = self._place(pr.surface, cand, unit * scale)
-            if len(patches) == p.n_patches:
+            ids, charts = self._place(pr, cand, unit * scale)
+            if len(charts) == p.n_patches:
                 break
-            first = first or patches
+            first = first or (ids, charts)
         else:
-            patches = first
-        if len(patches) < (p.n_patches if require_all else 1):
+            ids, charts = first
+        if len(charts) < (p.n_patches if require_all else 1):
             raise PatchError(
-                f"only {len(patches)} of {p.n_patches} patches could be placed on this mesh; "
-                "try fewer patches (--patches) or a mesh with more surface detail"
+                f"only {len(charts)} of {p.n_patches} patches could be placed on this mesh"
             )
-        y, f = pr.normalized, self.faces
-        coeffs = np.zeros((len(patches), n_coefs(p.n_high)))
-        for k, q in enumerate(patches):
-            coeffs[k, self.rows] = patch_coefficients(y[f[q.faces]], q.frame, p.n_high, p.taper,
-                                                      p.eps)  # fmt: skip
+        u = pr.jacobi[2]
+        u_filled = self.fill.lift @ u
+        coeffs = np.zeros((len(charts), n_coefs(p.n_high)))
+        for k, chart in enumerate(charts):
+            coeffs[k, self.rows] = patch_coefficients(
+                chart, self.fill.faces, u_filled, p.n_high, p.taper
+            )
         a = Analysis(
             frame=pr.frame,
-            patch_ids=np.array([q.candidate for q in patches], dtype=np.int64),
-            radii=np.array([q.frame.radius for q in patches]),
-            centres=np.array([q.frame.centre for q in patches]),
+            patch_ids=np.array(ids),
+            radii=np.array([c.radius for c in charts]),
+            centres=np.array([c.centre for c in charts]),
             coeffs=coeffs,
             maps=None,
             jacobi=pr.jacobi,
-            patches=tuple(patches),
-            normalized=y,
+            smoothed=y,
+            charts=tuple(charts),
         )
         return self.with_maps(a) if with_maps else a
 
     def with_maps(self, a: Analysis) -> Analysis:
-        """``a`` with each patch's derivative map (d coeffs[rows] = B @ du[columns])."""
+        """``a`` with each patch's linear map B (coeffs[rows] = B @ u[columns])."""
         if a.maps is not None:
             return a
         p = self.params
-        lam, phi, u = a.jacobi
-        dirs = np.asarray(du_direction(lam, phi, u, p.eps))
-        maps: list[PatchMap] = [self._patch_map(a.normalized, dirs, q) for q in a.patches]
+        maps: list[PatchMap] = [
+            patch_map(chart, self.fill.faces, self.fill.lift, p.n_high, p.taper)
+            for chart in a.charts
+        ]
         return a._replace(maps=maps)
-
-    def _patch_map(self, y, dirs, q: Patch) -> PatchMap:
-        """The derivative of a patch's coefficients with respect to the vertices' u,
-        through the quadrature (the frame held) and through the patch frame, which
-        follows the surface (:func:`~jaxmark.scheme.layout.frame_of_surface`)."""
-        p, f = self.params, self.faces
-        direct = patch_map(y, f, q.faces, dirs, q.frame, p.n_high, p.taper, p.eps)
-        g = frame_sensitivity(y[f[q.faces]], q.frame, p.n_high, p.taper, p.eps)  # (r, 13)
-        used = np.concatenate([*q.frame.support, [q.frame.face]])
-        local, inv = np.unique(f[used], return_inverse=True)
-        lf = inv.reshape(-1, 3)
-        n_sets = [len(s) for s in q.frame.support]
-        cuts = np.cumsum(n_sets)
-        support = tuple(jnp.asarray(np.arange(a - n, a)) for a, n in zip(cuts, n_sets, strict=True))
-
-        def theta(yl):
-            return frame_of_surface(yl, jnp.asarray(lf), support, int(cuts[-1]), q.point,
-                                    q.reference, q.frame.radius)  # fmt: skip
-
-        jt = np.asarray(jax.jacrev(theta)(jnp.asarray(y[local])))  # (13, n_local, 3)
-        tu = np.einsum("tvd,vd->tv", jt, dirs[local])  # (13, n_local)
-        columns = np.union1d(direct.columns, local)
-        mat = np.zeros((g.shape[0], len(columns)))
-        mat[:, np.searchsorted(columns, direct.columns)] += direct.matrix
-        mat[:, np.searchsorted(columns, local)] += g @ tu
-        return PatchMap(columns=columns, matrix=mat)

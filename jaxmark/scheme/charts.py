@@ -1,81 +1,105 @@
-"""Patch charts (Section IV.B): each point of the surface near a patch gets a
-distance l from the centre and an angle xi, as a function of its POSITION.
+"""Patch charts (Section IV.B): each point of a patch gets (l, xi), a geodesic
+distance from the patch centre and an angle.
 
-The paper charts a patch by geodesic distance on a smoothed copy and an integral
-angle; both hang on the triangles (a smoothing by graph weights, a distance on
-the edges). Here the chart of a point p is the azimuthal-equidistant map of the
-sphere of curvature k that osculates the surface at the centre c:
+* l: libigl heat-method distance on the smoothed, normalized mesh, from the
+  centre point (a barycentric blend of the distances from its face's vertices,
+  so the chart moves continuously with the mesh).
+* xi: the azimuth of the vertex's offset from the centre, projected on the
+  tangent plane at the centre. The tangent plane's normal is the area- and
+  distance-weighted mean face normal around the centre (a smooth function of
+  the mesh), and xi = 0 points from the centre toward a key-seeded reference
+  POINT on the smoothed surface about L_M / 2 away (the first hit of a ray
+  tilted from the centre's ray toward the key's reference direction), as the
+  paper's zero-angle point on an isocurve. A reference point lies on the
+  surface, so its offset is nearly tangent and its projection never vanishes:
+  a fixed reference DIRECTION projected on the tangent plane degenerates where
+  it nears the normal, and there a tiny tilt of the normal (the watermark
+  itself tilts it) turned the whole azimuth — the fandisk's worst patch had a
+  projected reference of length 0.27 and stalled the closed loop.
 
-    t = ((p - c) . e1, (p - c) . e2),  h = (p - c) . nu,
-    l = atan2(k |t|, 1 + k h) / k      (|t| / (1 + k h) as k -> 0),
-    (X, Y) = l t / |t|,  xi = atan2(Y, X).
+This replaces the paper's integral angle (eqs 25-26), whose zero-angle
+geodesic path and isocurve arc lengths are not smooth functions of the mesh;
+the chart is (l cos xi, l sin xi) = l * t / |t|, t the tangential offset: an
+azimuthal-equidistant map of the patch.
 
-For a sphere of curvature k through c this is the geodesic distance and azimuth;
-for a plane (k = 0) it is the orthogonal projection. It is smooth in p and in
-the patch frame (c, e1, e2, nu, k), so the coefficients are smooth functions of
-the vertices, and the same for every tessellation of the same surface.
-
-The patch's faces are those of the connected region, around the centre's face,
-of faces with a corner at l < L_M. A candidate is skipped when its chart folds:
-when the faces of that region whose chart image is reversed (negative signed
-area) weigh more than ``fold_ratio`` of the others (another sheet entered the
-chart, or the surface turns over).
+A chart is rejected (the candidate is skipped) when any face wholly inside the
+patch has a parameter-plane area below ``fold_ratio`` of its surface area,
+which is how a fold of the map shows (the prototype's cut-locus faces).
 """
 
 from __future__ import annotations
 
-import jax.numpy as jnp
+from typing import NamedTuple
+
 import numpy as np
-import scipy.sparse.csgraph as csg
 
 
-def chart_xy(p, c, e1, e2, nu, k):
-    """Chart coordinates (..., 2) of points p (..., 3) (numpy; see the module doc)."""
-    d = p - c
-    t1, t2, h = d @ e1, d @ e2, d @ nu
-    rt = np.sqrt(t1 * t1 + t2 * t2 + 1e-300)
-    if abs(k) < 1e-9:
-        l = rt / (1.0 + k * h)
-    else:
-        l = np.arctan2(k * rt, 1.0 + k * h) / k
-    s = l / rt
-    return np.stack([t1 * s, t2 * s], axis=-1)
+class Chart(NamedTuple):
+    """One patch's chart.
+
+    Attributes:
+        centre: (3,) centre point on the smoothed normalized mesh.
+        radius: L_M.
+        faces: (p,) indices of the faces that reach inside l < L_M.
+        xy: (n, 2) parameter-plane coordinates of every vertex (l cos xi, l sin xi);
+            only the vertices of ``faces`` are meaningful.
+        l: (n,) geodesic distance of every vertex.
+    """
+
+    centre: np.ndarray
+    radius: float
+    faces: np.ndarray
+    xy: np.ndarray
+    l: np.ndarray
 
 
-def chart_xy_jax(p, c, e1, e2, nu, k):
-    """:func:`chart_xy` for traced k (inside jit): the k -> 0 limit by a safe branch."""
-    d = p - c
-    t1, t2, h = d @ e1, d @ e2, d @ nu
-    rt = jnp.sqrt(t1 * t1 + t2 * t2 + 1e-300)
-    small = jnp.abs(k) < 1e-9
-    kk = jnp.where(small, 1.0, k)
-    l = jnp.where(small, rt / (1.0 + k * h), jnp.arctan2(kk * rt, 1.0 + kk * h) / kk)
-    s = l / rt
-    return jnp.stack([t1 * s, t2 * s], axis=-1)
-
-
-def signed_areas(xy: np.ndarray) -> np.ndarray:
-    """Signed chart-plane areas (F,) of faces with corner coordinates xy (F, 3, 2)."""
-    return 0.5 * (
-        (xy[:, 1, 0] - xy[:, 0, 0]) * (xy[:, 2, 1] - xy[:, 0, 1])
-        - (xy[:, 2, 0] - xy[:, 0, 0]) * (xy[:, 1, 1] - xy[:, 0, 1])
+def build_chart(
+    vertices: np.ndarray,
+    faces: np.ndarray,
+    face_normals: np.ndarray,
+    face_areas: np.ndarray,
+    geodesics,
+    hit_face: int,
+    hit_bary: np.ndarray,
+    radius: float,
+    reference_point: np.ndarray,
+    fold_ratio: float,
+) -> Chart | None:
+    """The chart of one candidate patch, or None when it folds (see module doc)."""
+    fv = faces[hit_face]
+    l = geodesics.distance_from_point(fv, hit_bary)
+    centre = hit_bary @ vertices[fv]
+    lf = l[faces]
+    l_face = lf.mean(axis=1)
+    near = l_face < 0.5 * radius
+    w = (1.0 - (l_face[near] / (0.5 * radius)) ** 2) ** 2 * face_areas[near]
+    normal = w @ face_normals[near]
+    nn = np.linalg.norm(normal)
+    if not nn > 0:
+        return None
+    normal /= nn
+    off_ref = reference_point - centre
+    e1 = off_ref - (off_ref @ normal) * normal
+    n1 = np.linalg.norm(e1)
+    if n1 < 0.1 * radius:
+        return None
+    e1 /= n1
+    e2 = np.cross(normal, e1)
+    inside = lf.min(axis=1) < radius
+    patch_faces = np.flatnonzero(inside)
+    verts = np.unique(faces[patch_faces])
+    off = vertices[verts] - centre
+    t = np.stack([off @ e1, off @ e2], axis=1)
+    rho = np.linalg.norm(t, axis=1)
+    scale = np.divide(l[verts], rho, out=np.zeros_like(rho), where=rho > 0)
+    xy = np.zeros((len(vertices), 2))
+    xy[verts] = t * scale[:, None]
+    full = patch_faces[lf[patch_faces].max(axis=1) < radius]
+    p = xy[faces[full]]
+    a_xy = 0.5 * (
+        (p[:, 1, 0] - p[:, 0, 0]) * (p[:, 2, 1] - p[:, 0, 1])
+        - (p[:, 2, 0] - p[:, 0, 0]) * (p[:, 1, 1] - p[:, 0, 1])
     )
-
-
-def patch_faces(surface, frame, fold_ratio: float):
-    """(faces (p,), fold) of a patch: the connected region of faces reaching l < L_M
-    around the centre's face, and the reversed share of its chart area; faces is
-    None when the chart folds (fold > fold_ratio)."""
-    v, f = surface.vertices, surface.faces
-    xy = chart_xy(v, frame.centre, frame.e1, frame.e2, frame.normal, frame.curvature)
-    l = np.hypot(xy[:, 0], xy[:, 1])
-    cand = np.flatnonzero(l[f].min(axis=1) < frame.radius)
-    where = np.searchsorted(cand, frame.face)
-    if where >= len(cand) or cand[where] != frame.face:
-        return None, 1.0
-    _, lab = csg.connected_components(surface.adjacency[cand][:, cand], directed=False)
-    faces = cand[lab == lab[where]]
-    a = signed_areas(xy[f[faces]])
-    pos = a[a > 0].sum()
-    fold = float(-a[a < 0].sum() / pos) if pos > 0 else 1.0
-    return (faces if fold <= fold_ratio else None), fold
+    if np.any(a_xy < fold_ratio * face_areas[full]):
+        return None
+    return Chart(centre=centre, radius=float(radius), faces=patch_faces, xy=xy, l=l)

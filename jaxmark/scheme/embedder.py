@@ -43,6 +43,22 @@ from jaxmark.spheroidal.coordinates import jacobi_to_cartesian
 from jaxmark.spheroidal.legendre import degrees_orders
 
 
+class EmbeddingError(ValueError):
+    """The closed loop could not produce a mesh that its own detector finds within
+    the distortion budget; nothing is returned."""
+
+
+DISPLACEMENT_BUDGET = 5.0
+
+
+def displacement_budget(params, radius: float) -> float:
+    """The largest move of any vertex an embedding may make, in normalized units:
+    ``DISPLACEMENT_BUDGET`` times c times the largest patch radius (a lattice step
+    of a patch-sized height; embeddings measured so far move vertices by at most
+    about a third of it)."""
+    return DISPLACEMENT_BUDGET * float(np.max(strengths(params))) * radius
+
+
 class EmbedTrace(NamedTuple):
     """Per iteration: D_L, D_H, the largest relative target residual, RMS step."""
 
@@ -97,7 +113,9 @@ def closed_loop(analyzer: Analyzer, x0: np.ndarray, streams, verbose=None):
 
     trace = EmbedTrace([], [], [], [])
     x = x0.copy()
-    best = (-np.inf, x0)
+    best = (-np.inf, x0, None)
+    budget = displacement_budget(p, float(np.max(a.radii)))
+    step_cap = 0.5 * budget
     hist_x, hist_g = [], []
     solver = None
     last_score = -np.inf
@@ -124,8 +142,9 @@ def closed_loop(analyzer: Analyzer, x0: np.ndarray, streams, verbose=None):
                 f"iter {it}: D_L={stats.d_low:.5f} D_H={stats.d_high:.5f} "
                 f"max rel residual {rel:.2e}"
             )
-        if score > best[0]:
-            best = (score, x.copy())
+        moved = float(np.max(np.linalg.norm(x - x0, axis=1))) * a.frame.scale
+        if score > best[0] and moved <= budget:
+            best = (score, x.copy(), stats)
         if score >= p.target_ratio or it == p.max_iterations:
             trace.rms_step.append(0.0)
             break
@@ -135,7 +154,7 @@ def closed_loop(analyzer: Analyzer, x0: np.ndarray, streams, verbose=None):
         if solver is None or stale or not np.array_equal(solver.patch_ids, a.patch_ids):
             solver = GramSolver(analyzer.with_maps(a), mass, len(rows))
         last_score = score
-        g, du = solver.step(a, resid, p.eps, x)
+        g, du = solver.step(a, resid, p.eps, x, step_cap)
         trace.rms_step.append(float(np.sqrt(np.mean(du**2))))
         # Anderson acceleration (type II) of the fixed-point map x -> x + g(x).
         hist_x.append(x.copy())
@@ -148,6 +167,15 @@ def closed_loop(analyzer: Analyzer, x0: np.ndarray, streams, verbose=None):
             x = x + g - ((dx + dg) @ gamma).reshape(x.shape)
         else:
             x = x + g
+    if best[2] is None or not float(best[2].log10_pfa_low) <= np.log10(p.pfa):
+        got = "no iterate within the distortion budget" if best[2] is None else (
+            f"D_L={float(best[2].d_low):.4f} (log10 Pfa {float(best[2].log10_pfa_low):.1f})"
+        )
+        raise EmbeddingError(
+            f"embedding did not converge: after {len(trace.d_low) - 1} iterations the best "
+            f"mesh gives {got}, not detected at Pfa {p.pfa:g}; try a larger strength "
+            "(--strength), fewer patches (--patches) or a lower n_high (--n-high)"
+        )
     return best[1], trace
 
 
@@ -197,10 +225,14 @@ class GramSolver:
             du[m.columns] += self.minv[k] * (m.matrix.T @ y[k * r : (k + 1) * r])
         return du
 
-    def step(self, a, resid, eps, x):
+    def step(self, a, resid, eps, x, cap=np.inf):
         """The displacement (n, 3) of positions x along the spheroidal height of
-        analysis ``a`` (its frame and coordinates), and du on the moved vertices."""
+        analysis ``a`` (its frame and coordinates), and du on the moved vertices;
+        a step whose largest |du| exceeds ``cap`` (normalized units) is scaled down."""
         du_full = self.du(resid, len(x))
+        peak = float(np.max(np.abs(du_full)))
+        if peak > cap:
+            du_full *= cap / peak
         cols = self.columns
         lam, phi, u = a.jacobi
         # The whole array goes through the transform (a fixed shape: no new

@@ -1,28 +1,11 @@
-"""Patch layout (Section IV.B) as a function of the surface: key-seeded points,
-soft projection onto the surface, a local frame from area integrals.
+"""Patch layout (Section IV.B): key-seeded candidate centres, radii and reference
+directions on the smoothed, normalized mesh.
 
-The paper casts a ray from the centre of mass; that misses on open, thin and
-non-star-shaped meshes. Here a candidate patch j is placed as follows, in the
-normalized frame, every step an integral over the triangles of the ORIGINAL
-surface with weights that are smooth functions of position (so that a new
-tessellation, noise or a mild smoothing moves the result continuously and
-little):
-
-1. the key draws a point q_j uniformly in a ball of radius ``SEED_RADIUS``;
-2. soft nearest point: the mean of the surface weighted by
-   exp(-|p - q|^2 / 2 s^2) (s = ``WINDOW`` L_M): on a plane it is the foot of q,
-   it averages noise, and it is defined for any shape;
-3. window: around that point, the Gaussian-weighted mean position and mean
-   normal of the surface; the normal's coherence |int w n dA| / int w dA says
-   whether the window sees one sheet (a candidate below ``min_coherence`` is
-   skipped: two sheets or a sharp fold);
-4. the centre c: where the line through the window mean along the normal meets
-   the surface (the hit closest to the mean);
-5. the zero-angle direction e1: the key's reference direction projected on the
-   tangent plane (skipped when the projection is shorter than 0.5);
-6. the patch curvature k: the least-squares paraboloid h = -k |t|^2 / 2 of the
-   surface within distance L_M of c (weights (1 - d^2/L^2)^2), which the chart
-   (:mod:`jaxmark.scheme.charts`) uses to follow the surface.
+A candidate's centre is the first intersection of a key-seeded ray from the
+centre of mass (the origin of the normalized frame) with the smoothed mesh, as
+the paper suggests. The hit is kept as a point inside a face (face index and
+barycentric coordinates), not snapped to a vertex, so that small changes of
+the mesh move the centre continuously.
 """
 
 from __future__ import annotations
@@ -30,196 +13,74 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import jax
-import jax.numpy as jnp
 import numpy as np
-import scipy.sparse as sp
-from scipy.spatial import cKDTree
-
-SEED_RADIUS = 1.2
-WINDOW = 0.35
-MIN_REFERENCE = 0.5
 
 
 class Candidates(NamedTuple):
-    """Key-seeded candidate patches, in the order they are tried: points (N, 3) in
-    the normalized frame, radii (N,) as fractions of the radius unit, references
-    (N, 3) unit vectors fixing each patch's zero angle."""
+    """Key-seeded candidate patches, in the order they are tried.
 
-    points: np.ndarray
+    directions (N, 3) unit ray directions, radii (N,) L_M, references (N, 3)
+    unit vectors fixing each patch's zero angle.
+    """
+
+    directions: np.ndarray
     radii: np.ndarray
     references: np.ndarray
 
 
 def draw_candidates(streams, n: int, radius_min: float, radius_max: float) -> Candidates:
     """Draw ``n`` candidates from the key's centre, radius and reference streams."""
-    kd, kr = jax.random.split(streams.centres)
-    d = np.array(jax.random.normal(kd, (n, 3)))
+    d = np.array(jax.random.normal(streams.centres, (n, 3)))
     d /= np.linalg.norm(d, axis=1, keepdims=True)
-    rad = np.asarray(jax.random.uniform(kr, (n,))) ** (1.0 / 3.0) * SEED_RADIUS
     r = np.asarray(jax.random.uniform(streams.radii, (n,), minval=radius_min, maxval=radius_max))
     ref = np.array(jax.random.normal(streams.reference, (n, 3)))
     ref /= np.linalg.norm(ref, axis=1, keepdims=True)
-    return Candidates(points=d * rad[:, None], radii=r, references=ref)
+    return Candidates(directions=d, radii=r, references=ref)
 
 
-class PatchFrame(NamedTuple):
-    """A placed patch's local frame: centre c (3,) on the surface, tangent axes
-    e1, e2 and normal nu (3,), curvature k, radius L_M, the face the centre lies
-    in, and the window normal's coherence."""
+class RayCaster:
+    """First intersections of rays from the origin with one mesh (V (n, 3), F (m, 3)).
 
-    centre: np.ndarray
-    e1: np.ndarray
-    e2: np.ndarray
-    normal: np.ndarray
-    curvature: float
-    radius: float
-    face: int
-    coherence: float
-    support: tuple = ()
-
-
-class Surface:
-    """Per-face quadrature data of one mesh (V (n, 3), F (m, 3)) for the layout:
-    centroids, areas, unit normals, a k-d tree of the centroids, and the face
-    adjacency across edges (for the patch's connected region)."""
+    Faces are prefiltered by their bounding spheres (centroid, radius), then
+    tested exactly by Möller-Trumbore with a scale-free tolerance.
+    """
 
     def __init__(self, vertices: np.ndarray, faces: np.ndarray):
-        self.vertices = vertices
-        self.faces = faces
         tri = vertices[faces]
-        cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-        dbl = np.linalg.norm(cross, axis=1)
-        self.area = 0.5 * dbl
-        self.normal = np.divide(cross, dbl[:, None], out=np.zeros_like(cross), where=dbl[:, None] > 0)
-        self.centroid = tri.mean(axis=1)
-        self.tree = cKDTree(self.centroid)
-        self.total_area = float(self.area.sum())
-        self.adjacency = face_adjacency(faces, len(vertices))
+        self._v0 = tri[:, 0]
+        self._e1 = tri[:, 1] - tri[:, 0]
+        self._e2 = tri[:, 2] - tri[:, 0]
+        self._c = tri.mean(axis=1)
+        self._c2 = np.einsum("ij,ij->i", self._c, self._c)
+        self._r = np.sqrt(((tri - self._c[:, None]) ** 2).sum(-1).max(axis=1)) * (1 + 1e-9)
 
-    def soft_nearest(self, q: np.ndarray, s: float):
-        """(the exp(-|p - q|^2 / 2 s^2)-weighted mean of the surface, the faces used)."""
-        d0, _ = self.tree.query(q)
-        idx = np.asarray(self.tree.query_ball_point(q, d0 + 4.0 * s), dtype=np.int64)
-        d2 = ((self.centroid[idx] - q) ** 2).sum(axis=1)
-        w = np.exp(-(d2 - d2.min()) / (2 * s * s)) * self.area[idx]
-        return (w @ self.centroid[idx]) / w.sum(), idx
-
-    def window(self, c: np.ndarray, s: float):
-        """(weighted mean position, unit mean normal, coherence, faces) of a Gaussian
-        window of width s around c."""
-        idx = np.asarray(self.tree.query_ball_point(c, 4.0 * s), dtype=np.int64)
-        if len(idx) == 0:
-            return c, None, 0.0, idx
-        d2 = ((self.centroid[idx] - c) ** 2).sum(axis=1)
-        w = np.exp(-d2 / (2 * s * s)) * self.area[idx]
-        nvec = (w[:, None] * self.normal[idx]).sum(axis=0)
-        norm = np.linalg.norm(nvec)
-        if not norm > 0:
-            return c, None, 0.0, idx
-        return (w @ self.centroid[idx]) / w.sum(), nvec / norm, float(norm / w.sum()), idx
-
-    def line_hit(self, c: np.ndarray, nu: np.ndarray, reach: float):
-        """(face, point) where the line c + t nu meets the surface, smallest |t|, or None."""
-        idx = np.asarray(self.tree.query_ball_point(c, reach), dtype=np.int64)
+    def first_hit(self, direction: np.ndarray):
+        """(face index, barycentric (3,), t) of the nearest hit at t > 0, or None."""
+        proj = self._c @ direction
+        near = (self._c2 - proj**2 <= self._r**2) & (proj > -self._r)
+        idx = np.flatnonzero(near)
         if len(idx) == 0:
             return None
-        tri = self.vertices[self.faces[idx]]
-        v0, e1, e2 = tri[:, 0], tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
-        p = np.cross(nu, e2)
+        v0, e1, e2 = self._v0[idx], self._e1[idx], self._e2[idx]
+        p = np.cross(direction, e2)
         det = np.einsum("ij,ij->i", e1, p)
         ok = np.abs(det) > 1e-300
         inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
-        s = c - v0
+        s = -v0
         bu = np.einsum("ij,ij->i", s, p) * inv
         q = np.cross(s, e1)
-        bv = (q @ nu) * inv
+        bv = (q @ direction) * inv
         t = np.einsum("ij,ij->i", e2, q) * inv
-        hit = ok & (bu >= 0) & (bv >= 0) & (bu + bv <= 1)
-        if not hit.any():
+        tol = 1e-12
+        hit = ok & (bu >= -tol) & (bv >= -tol) & (bu + bv <= 1 + tol) & (t > 0)
+        if not np.any(hit):
             return None
         h = np.flatnonzero(hit)
-        k = h[np.argmin(np.abs(t[h]))]
-        return int(idx[k]), c + t[k] * nu
-
-    def curvature(self, c, e1, e2, nu, radius):
-        """(k of the paraboloid h = -k |t|^2 / 2 fitted within distance ``radius`` of
-        c, the faces used)."""
-        idx = np.asarray(self.tree.query_ball_point(c, radius), dtype=np.int64)
-        d = self.centroid[idx] - c
-        w = (1.0 - (d * d).sum(axis=1) / radius**2) ** 2 * self.area[idx]
-        t2 = (d @ e1) ** 2 + (d @ e2) ** 2
-        den = w @ (t2 * t2)
-        return (float(-2.0 * (w @ ((d @ nu) * t2)) / den) if den > 0 else 0.0), idx
+        k = h[np.argmin(t[h])]
+        b = np.clip(np.array([1.0 - bu[k] - bv[k], bu[k], bv[k]]), 0.0, None)
+        return int(idx[k]), b / b.sum(), float(t[k])
 
 
-def face_adjacency(faces: np.ndarray, n_vertices: int) -> sp.csr_matrix:
-    """Symmetric (m, m) adjacency of faces sharing an edge."""
-    m = len(faces)
-    e = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
-    fid = np.tile(np.arange(m), 3)
-    key = np.sort(e, axis=1)
-    kk = key[:, 0] * (n_vertices + 1) + key[:, 1]
-    order = np.argsort(kk, kind="stable")
-    ks = kk[order]
-    same = ks[1:] == ks[:-1]
-    i1, i2 = fid[order[:-1][same]], fid[order[1:][same]]
-    a = sp.coo_matrix((np.ones(len(i1)), (i1, i2)), shape=(m, m)).tocsr()
-    return (a + a.T).tocsr()
-
-
-def place_frame(surface: Surface, point, reference, radius: float, min_coherence: float):
-    """Steps 2-6 of the module docstring for one candidate: a PatchFrame, or the
-    reason (a short string) it was skipped."""
-    s = WINDOW * radius
-    c0, near = surface.soft_nearest(point, s)
-    cw, nu, coh, win = surface.window(c0, s)
-    if nu is None or coh < min_coherence:
-        return "coherence"
-    hit = surface.line_hit(cw, nu, 2.0 * radius)
-    if hit is None:
-        return "no surface along the normal"
-    face, c = hit
-    t = reference - (reference @ nu) * nu
-    nt = np.linalg.norm(t)
-    if nt < MIN_REFERENCE:
-        return "reference"
-    e1 = t / nt
-    e2 = np.cross(nu, e1)
-    k, fit = surface.curvature(c, e1, e2, nu, radius)
-    return PatchFrame(c, e1, e2, nu, k, float(radius), face, coh, (near, win, fit))
-
-
-def frame_of_surface(y, faces, support, face, point, reference, radius):
-    """The patch frame (13,) = c, e1, e2, nu, k as a JAX function of the normalized
-    vertex positions y (n, 3), with the faces each step used (``support``) and the
-    centre's face held: the same arithmetic as :func:`place_frame`, for the
-    embedder's derivatives of the frame with respect to the vertices."""
-    near, win, fit = support
-    s = WINDOW * radius
-
-    def faces_data(idx):
-        tri = y[faces[idx]]
-        cross = jnp.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-        return tri.mean(axis=1), 0.5 * jnp.linalg.norm(cross, axis=1), 0.5 * cross
-
-    cen, area, _ = faces_data(near)
-    d2 = jnp.sum((cen - point) ** 2, axis=1)
-    w = jnp.exp(-(d2 - jax.lax.stop_gradient(d2.min())) / (2 * s * s)) * area
-    c0 = (w @ cen) / w.sum()
-    cen, area, avec = faces_data(win)
-    w = jnp.exp(-jnp.sum((cen - c0) ** 2, axis=1) / (2 * s * s))
-    cw = ((w * area) @ cen) / (w @ area)
-    nvec = w @ avec
-    nu = nvec / jnp.linalg.norm(nvec)
-    tri = y[faces[face]]
-    fn = jnp.cross(tri[1] - tri[0], tri[2] - tri[0])
-    c = cw + ((tri[0] - cw) @ fn) / (nu @ fn) * nu
-    t = reference - (reference @ nu) * nu
-    e1 = t / jnp.linalg.norm(t)
-    e2 = jnp.cross(nu, e1)
-    cen, area, _ = faces_data(fit)
-    d = cen - c
-    w = (1.0 - jnp.sum(d * d, axis=1) / radius**2) ** 2 * area
-    t2 = (d @ e1) ** 2 + (d @ e2) ** 2
-    k = -2.0 * (w @ ((d @ nu) * t2)) / (w @ (t2 * t2))
-    return jnp.concatenate([c, e1, e2, nu, k[None]])
+def first_hit(vertices: np.ndarray, faces: np.ndarray, direction: np.ndarray):
+    """First intersection of the ray t * direction (t > 0) with the mesh; see RayCaster."""
+    return RayCaster(vertices, faces).first_hit(direction)

@@ -40,13 +40,19 @@ class Params:
         min_centre_separation: a candidate patch whose centre is closer to an
             accepted one than this fraction of the sum of their radii is skipped
             (heavily overlapping patches make the joint embedding ill-conditioned).
-        fold_ratio: a candidate patch is skipped when the faces of its region whose
-            chart image is reversed weigh more than this fraction of the others (a
-            folded chart: another sheet, or the surface turning over).
+        fold_ratio: a candidate patch is rejected when a face inside it has a
+            parameter-plane area below this fraction of its surface area (a
+            folded or crushed chart).
+        surface_fold_ratio: with ``analysis="surface"``, a candidate is skipped when
+            the faces of its region whose chart image is reversed weigh more than
+            this fraction of the others (another sheet, or the surface turning over).
         min_coherence: a candidate is skipped when the mean normal of the surface
             in its window, |int w n dA| / int w dA, is below this (two sheets or a
-            sharp fold in the window).
+            sharp fold in the window; ``analysis="surface"``).
         n_candidates: candidate patches drawn from the key.
+        analysis: "smoothed" (the paper's: a smoothed copy of the mesh, heat-geodesic
+            charts; tied to the connectivity) or "surface" (a function of the
+            surface, for any tessellation: :mod:`jaxmark.scheme.surface`).
         smoothing: how the analysis copy is smoothed.
         heat_time: the heat method's time step t on the unit-radius smoothed mesh
             (None: libigl's default, the squared mean edge length, which depends
@@ -71,9 +77,11 @@ class Params:
     radius_max: float = 0.9
     taper: float = 0.1
     min_centre_separation: float = 0.75
-    fold_ratio: float = 0.01
+    fold_ratio: float = 0.05
+    surface_fold_ratio: float = 0.01
     min_coherence: float = 0.5
     n_candidates: int = 128
+    analysis: str = "smoothed"
     smoothing: SmoothingParams = field(default_factory=SmoothingParams)
     heat_time: float | None = None
     max_iterations: int = 12
@@ -110,6 +118,8 @@ class Params:
             bad("taper", "must lie in (0, 1)")
         if not 0 < self.pfa < 1:
             bad("pfa", "must lie in (0, 1)")
+        if self.analysis not in ("smoothed", "surface"):
+            bad("analysis", "must be 'smoothed' or 'surface'")
         if self.n_candidates < self.n_patches:
             bad("n_candidates", "must be >= n_patches")
 

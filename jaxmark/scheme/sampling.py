@@ -1,28 +1,29 @@
-"""Sampling a patch by quadrature over the surface's own triangles (Section IV.C).
+"""Sampling a patch by quadrature over the mesh's own faces (Sections IV.B-C).
 
 The paper samples u on a regular (l, xi) grid located by barycentric
-coordinates (eqs 28-31); a grid point falls in one face or the next, so the
-analysis jumps under tiny changes of the mesh. Here the coefficients are the
-integral over the patch, computed on the actual triangles of the ORIGINAL
-(normalized) surface with a 7-point degree-5 rule per face, every quantity
-evaluated at each quadrature point p from its own position:
+coordinates (eqs 28-31). A prototype found that grid sampling makes the
+analysis jump under tiny changes of the mesh (a grid point falls in one face or
+the next; points no face contains), so that embedding and blind detection
+could not agree. Here the analysis integrates over the faces instead:
 
-* u(p): the spheroidal height of p (eq. 28), not an interpolation of vertex values;
-* (X, Y)(p): the chart of :mod:`jaxmark.scheme.charts`, and the chart's area
-  element at p, the signed area of the image of the face's tangent plane
-  (two forward-mode derivatives of the chart along the face's edges);
-* phi = pi/2 (1 - l/L_M), lambda = xi (eqs 32-34): the measure dOmega =
-  cos(phi) dphi dlambda is J(l) dX dY, J(l) = (pi / 2 L_M) sin(pi l / 2 L_M) / l;
-* the function analysed is tau(l) (u - u_bar): tau a cos^2 taper over the last
-  ``width`` of L_M (a face crossing the border enters smoothly), u_bar the
-  tau-weighted mean of u (so the taper makes no spurious zonal coefficients).
+* u (the spheroidal height of the ORIGINAL normalized mesh, eq. 28) is taken
+  as linear inside each face, in the patch's parameter plane
+  (X, Y) = l (cos xi, sin xi) built on the smoothed mesh;
+* the map to the reference spheroid, phi = pi/2 (1 - l/L_M), lambda = xi
+  (eqs 32-34), turns the measure dOmega = cos(phi) dphi dlambda into
+  J(l) dX dY with J(l) = (pi / 2 L_M) sin(pi l / 2 L_M) / l, smooth at the
+  centre (J -> pi^2 / 4 L_M^2);
+* each face is integrated with a fixed 7-point degree-5 rule (Radon);
+* the function analysed is tau(l) (u - u_bar), with tau a cos^2 taper over the
+  last ``taper`` fraction of L_M (so that a face crossing the border enters
+  the integral smoothly) and u_bar the tau-weighted mean of u over the patch
+  (so that the taper does not turn the large mean height into spurious
+  zonal coefficients); the mirrored function (eq. 38) is continuous.
 
-The coefficients are then a smooth function of the vertex positions and of the
-patch frame, the same for any tessellation of the same surface up to the
-quadrature error. The basis is factorized, e_nm = Q_nk(t) s^k trig(k lam)
-(t = sin phi, s = cos phi, k = |m|), Q_nk a polynomial in t^2 expanded in
-shifted Legendre polynomials, so that a rule point costs one small matrix
-product instead of 90 basis values. ``reference.py`` holds the plain version.
+With the chart fixed, the coefficients are then EXACTLY linear in the
+vertices' u: ``coeffs = B @ u`` with B a small dense matrix over the patch's
+vertices, which the embedder inverts exactly. The DC coefficient of
+tau (u - u_bar) is zero by construction and is not a row of B.
 """
 
 from __future__ import annotations
@@ -33,9 +34,8 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 import numpy as np
+import scipy.sparse as sp
 
-from jaxmark.scheme.charts import chart_xy_jax
-from jaxmark.spheroidal.coordinates import cartesian_to_jacobi
 from jaxmark.spheroidal.legendre import degrees_orders
 
 # Radon's 7-point degree-5 rule on the triangle: barycentric points and weights
@@ -56,7 +56,6 @@ RULE_POINTS = np.array(
     ]
 )
 RULE_WEIGHTS = np.array([9 / 40, _WA, _WA, _WA, _WB, _WB, _WB])
-FACE_CHUNK = 4096
 
 
 def analysed_indices(n_max: int) -> np.ndarray:
@@ -65,12 +64,198 @@ def analysed_indices(n_max: int) -> np.ndarray:
     return np.flatnonzero((n >= 1) & ((n + m) % 2 == 0))
 
 
+def taper(l: np.ndarray, radius: float, width: float) -> np.ndarray:
+    """cos^2 taper: 1 up to (1 - width) L_M, 0 from L_M on."""
+    s = np.clip((l / radius - (1.0 - width)) / width, 0.0, 1.0)
+    return np.cos(0.5 * np.pi * s) ** 2
+
+
+def jacobian(l: np.ndarray, radius: float) -> np.ndarray:
+    """J(l) = (pi / 2 L) sin(pi l / 2 L) / l, the density of dOmega in the (X, Y) plane."""
+    x = 0.5 * np.pi * l / radius
+    sinc = np.where(x > 1e-8, np.sin(x) / np.where(x > 1e-8, x, 1.0), 1.0 - x * x / 6.0)
+    return (0.5 * np.pi / radius) ** 2 * sinc
+
+
+@partial(jax.jit, static_argnums=(2,))
+def analysed_basis(lam, phi, n_max):
+    """e_nm(lam, phi) (p, r) for the analysed coefficients only (n >= 1, n + m even),
+    in the order of :func:`analysed_indices`.
+
+    The same 4pi-normalized functions as :func:`jaxmark.spheroidal.legendre.real_harmonics`
+    (a test holds them together), by the standard fully-normalized recursion
+    unrolled over (n, m), so that XLA fuses it into one pass over the points and
+    computes no column it does not return.
+    """
+    t = jnp.sin(phi)
+    s = jnp.cos(phi)
+    cos_m = [jnp.ones_like(lam)] + [jnp.cos(m * lam) for m in range(1, n_max + 1)]
+    sin_m = [jnp.zeros_like(lam)] + [jnp.sin(m * lam) for m in range(1, n_max + 1)]
+    p = {(0, 0): jnp.ones_like(t)}
+    for m in range(1, n_max + 1):
+        f = np.sqrt(3.0) if m == 1 else np.sqrt((2 * m + 1) / (2 * m))
+        p[(m, m)] = f * s * p[(m - 1, m - 1)]
+    for m in range(n_max + 1):
+        if m + 1 <= n_max:
+            p[(m + 1, m)] = np.sqrt(2 * m + 3) * t * p[(m, m)]
+        for n in range(m + 2, n_max + 1):
+            a = np.sqrt((4 * n * n - 1) / (n * n - m * m))
+            b = np.sqrt(((n - 1) ** 2 - m * m) * (2 * n + 1) / ((n * n - m * m) * (2 * n - 3)))
+            p[(n, m)] = a * t * p[(n - 1, m)] - b * p[(n - 2, m)]
+    cols = []
+    for n in range(1, n_max + 1):
+        for m in range(-n, n + 1):
+            if (n + m) % 2:
+                continue
+            k = abs(m)  # the sectoral seeds already carry the sqrt(2) of m > 0
+            cols.append(p[(n, k)] * (cos_m[k] if m >= 0 else sin_m[k]))
+    return jnp.stack(cols, axis=-1)
+
+
+BASIS_CHUNK = 16384
+
+
+def basis_at(lam: np.ndarray, phi: np.ndarray, n_max: int) -> np.ndarray:
+    """:func:`analysed_basis` at the points (p, r), evaluated in fixed-size chunks of
+    ``BASIS_CHUNK`` points (the last one zero-padded), so that jit compiles once
+    per ``n_max``, whatever the patch sizes (padding to a per-patch bucket made
+    each new bucket length a fresh compilation, ~0.25 s, inside warm embeddings)."""
+    p = len(lam)
+    n_chunks = max(1, -(-p // BASIS_CHUNK))
+    lp = np.zeros(n_chunks * BASIS_CHUNK)
+    fp = np.zeros(n_chunks * BASIS_CHUNK)
+    lp[:p], fp[:p] = lam, phi
+    parts = [
+        analysed_basis(jnp.asarray(lp[i : i + BASIS_CHUNK]), jnp.asarray(fp[i : i + BASIS_CHUNK]),
+                       n_max)
+        for i in range(0, n_chunks * BASIS_CHUNK, BASIS_CHUNK)
+    ]  # fmt: skip
+    return np.concatenate([np.asarray(b) for b in parts])[:p]
+
+
 class PatchMap(NamedTuple):
-    """The linearized analysis of one patch: d coeffs[rows] = matrix @ du[columns],
-    du the change of the vertices' spheroidal heights (at fixed lam, phi)."""
+    """The linear analysis of one patch: coeffs[rows] = matrix @ u[columns].
+
+    columns: (c,) vertex indices (of the analysed real vertices);
+    matrix: (r, c) dense, r = len(analysed_indices(n_max)).
+    """
 
     columns: np.ndarray
     matrix: np.ndarray
+
+
+def patch_map_reference(
+    chart, faces: np.ndarray, lift: sp.csr_matrix, n_max: int, width: float
+) -> PatchMap:
+    """Assemble the patch's B (see module docstring), the plain way: the basis at
+    every quadrature point, then a sparse interpolation matrix. The reference
+    that :func:`patch_map` is tested against.
+
+    ``faces`` index the filled analysis mesh; ``lift`` (n_filled, n_real) maps the
+    real vertices' values to the filled mesh (fan centres are loop means), and
+    B is returned over the real vertices.
+    """
+    f = faces[chart.faces]
+    p = chart.xy[f]  # (F, 3, 2)
+    a_xy = 0.5 * (
+        (p[:, 1, 0] - p[:, 0, 0]) * (p[:, 2, 1] - p[:, 0, 1])
+        - (p[:, 2, 0] - p[:, 0, 0]) * (p[:, 1, 1] - p[:, 0, 1])
+    )
+    q = np.einsum("kj,fjd->fkd", RULE_POINTS, p)  # (F, 7, 2)
+    lq = np.hypot(q[..., 0], q[..., 1])
+    xi = np.mod(np.arctan2(q[..., 1], q[..., 0]), 2 * np.pi)
+    radius = chart.radius
+    w = a_xy[:, None] * RULE_WEIGHTS[None, :] * jacobian(lq, radius) * taper(lq, radius, width)
+    w = np.where(lq < radius, w, 0.0).ravel()
+    keep = w != 0.0
+    phi = 0.5 * np.pi * (1.0 - lq.ravel()[keep] / radius)
+    e = basis_at(xi.ravel()[keep], phi, n_max) * w[keep, None]  # (P, r)
+    # Interpolation of vertex values at the kept points: (P, n_filled), 3 per row.
+    n_pts = f.shape[0] * 7
+    pt_rows = np.repeat(np.arange(n_pts), 3)
+    pt_cols = np.repeat(f, 7, axis=0).ravel()
+    pt_vals = np.tile(RULE_POINTS, (f.shape[0], 1)).ravel()
+    interp = sp.csr_matrix((pt_vals, (pt_rows, pt_cols)), shape=(n_pts, lift.shape[0]))[keep]
+    interp = (interp @ lift).tocsc()  # (P, n_real)
+    columns = np.flatnonzero(interp.getnnz(axis=0))
+    interp = interp[:, columns]
+    wk = w[keep]
+    b = np.asarray((interp.T @ e).T) / (2 * np.pi)  # (r, c)
+    mean_row = np.asarray(interp.T @ wk).ravel() / wk.sum()  # u_bar = mean_row @ u
+    b0 = e.sum(axis=0) / (2 * np.pi)  # coefficients of the constant 1
+    return PatchMap(columns=columns, matrix=b - np.outer(b0, mean_row))
+
+
+FACE_CHUNK = 4096
+
+
+def _signed_area(p0, p1, p2):
+    """Signed parameter-plane area (F,) of faces with corners p0, p1, p2 (F, 2)."""
+    return 0.5 * (
+        (p1[:, 0] - p0[:, 0]) * (p2[:, 1] - p0[:, 1])
+        - (p2[:, 0] - p0[:, 0]) * (p1[:, 1] - p0[:, 1])
+    )
+
+
+def _point_weight(q, a_xy, weight, radius, width):
+    """At one rule point q (F, 2) of every face: l = |q|, x = pi l / 2 L_M and the
+    quadrature weight w = area * rule weight * J(l) * taper(l), zero from l >= L_M on."""
+    lq = jnp.hypot(q[:, 0], q[:, 1])
+    x = 0.5 * np.pi * lq / radius
+    safe = jnp.where(x > 1e-8, x, 1.0)
+    sinc = jnp.where(x > 1e-8, jnp.sin(safe) / safe, 1.0 - x * x / 6.0)
+    jac = (0.5 * np.pi / radius) ** 2 * sinc
+    tp = jnp.clip((lq / radius - (1.0 - width)) / width, 0.0, 1.0)
+    tau = jnp.cos(0.5 * np.pi * tp) ** 2
+    return lq, x, jnp.where(lq < radius, a_xy * weight * jac * tau, 0.0)
+
+
+@partial(jax.jit, static_argnums=(2, 3))
+def corner_moments(xy, radius, n_max, width):
+    """Per face corner, the weighted basis moments of the face quadrature.
+
+    Args:
+        xy: (F, 3, 2) parameter-plane corners of F faces (padding faces: all zero).
+        radius: L_M.
+        n_max: N_H (static). width: the taper's share of L_M (static).
+
+    Returns:
+        (moments (F, 3, r), weights (F, 3)): for corner i of face f,
+        sum_k beta_ki w_fk e(q_fk) and sum_k beta_ki w_fk, with q_fk the rule's
+        points, beta their barycentric coordinates and w_fk = area * rule weight
+        * J(l) * taper(l) (zero from l >= L_M on). Summing a vertex's corners
+        gives its column of B; the seven points are visited one at a time so
+        that XLA fuses the basis, the weights and the accumulation into one pass
+        and never stores a per-point basis.
+    """
+    p0, p1, p2 = xy[:, 0], xy[:, 1], xy[:, 2]
+    a_xy = _signed_area(p0, p1, p2)
+    r = len(analysed_indices(n_max))
+    points = jnp.asarray(RULE_POINTS)
+    weights = jnp.asarray(RULE_WEIGHTS)
+
+    def point(k, carry):
+        mom, wsum = carry
+        beta = points[k]
+        q = beta[0] * p0 + beta[1] * p1 + beta[2] * p2
+        xi = jnp.mod(jnp.arctan2(q[:, 1], q[:, 0]), 2 * np.pi)
+        lq, _, w = _point_weight(q, a_xy, weights[k], radius, width)
+        phi = 0.5 * np.pi * (1.0 - jnp.minimum(lq, radius) / radius)
+        e = analysed_basis(xi, phi, n_max) * w[:, None]  # (F, r)
+        return mom + beta[None, :, None] * e[:, None, :], wsum + beta[None, :] * w[:, None]
+
+    # Unrolled over the seven points (a Python loop): XLA then fuses each point's
+    # basis into the accumulation. lax.fori_loop halves the compile time (about
+    # 9 s against 18 s at load 7) but ran 1.8x slower (0.20 s against 0.11 s a
+    # chunk), and compilation happens once per process and N_H.
+    carry = (jnp.zeros((xy.shape[0], 3, r)), jnp.zeros((xy.shape[0], 3)))
+    for k in range(len(RULE_WEIGHTS)):
+        carry = point(k, carry)
+    mom, wsum = carry
+    return mom, wsum
+
+
+COEF_CHUNK = 4096
 
 
 def _shifted_legendre(x, n_terms):
@@ -82,12 +267,17 @@ def _shifted_legendre(x, n_terms):
 
 
 def _factor_tables(n_max: int):
-    """C (n_max // 2 + 1, r) and the trig column of each analysed coefficient, with
-    e_nm(lam, phi) = sum_j C[j, i] P_j(2 t^2 - 1) * g_col(i), g = [1, s cos lam,
-    s sin lam, ..., s^n cos n lam, s^n sin n lam]: Q_nk obeys the recursion of the
-    fully normalized Pbar_n^k in n, evaluated on Chebyshev nodes and fitted exactly."""
+    """The factorized basis: e_nm(lam, phi) = Q_nk(t) s^k trig(k lam), k = |m|,
+    t = sin(phi), s = cos(phi), with Q_nk even in t; Q_nk(t) = sum_j C[j, i]
+    P_j(2 t^2 - 1) (shifted Legendre polynomials of t^2, well conditioned on
+    [0, 1]). Returns C (n_max // 2 + 1, r) and, per analysed coefficient i, the
+    column of (s^k cos k lam, s^k sin k lam) it takes (in the order
+    [cos 0, cos 1, sin 1, ..., cos n_max, sin n_max])."""
     n, m = degrees_orders(n_max)
     rows = analysed_indices(n_max)
+    # Q_nk obeys the recursion of Pbar_n^k in n (its coefficients do not involve s)
+    # from the seed Q_kk = prod of the sectoral factors: evaluate it on Chebyshev
+    # nodes of t in (-1, 1) and fit exactly (a polynomial of degree <= 12).
     t = np.cos(np.pi * (np.arange(64) + 0.5) / 64)
     q = {}
     seed = np.ones_like(t)
@@ -103,7 +293,8 @@ def _factor_tables(n_max: int):
             q[(nn, k)] = a * t * q[(nn - 1, k)] - b * q[(nn - 2, k)]
     k = np.abs(m[rows])
     vals = np.stack([q[(int(nn), int(kk))] for nn, kk in zip(n[rows], k, strict=True)], axis=1)
-    basis = np.polynomial.legendre.legvander(2 * t * t - 1, n_max // 2)
+    # Q_nk is even in t, of degree n - k <= n_max: n_max // 2 + 1 terms in t^2.
+    basis = np.polynomial.legendre.legvander(2 * t * t - 1, n_max // 2)  # (64, n_max // 2 + 1)
     coef, *_ = np.linalg.lstsq(basis, vals, rcond=None)
     trig_col = np.where(m[rows] >= 0, 2 * k - (k > 0), 2 * k)
     return coef, trig_col
@@ -113,216 +304,139 @@ _TABLES: dict = {}
 
 
 def factor_tables(n_max: int):
-    """Cached :func:`_factor_tables` (numpy arrays)."""
+    """Cached :func:`_factor_tables`."""
     if n_max not in _TABLES:
         _TABLES[n_max] = _factor_tables(n_max)
     return _TABLES[n_max]
 
 
-def _point(beta, xs, frame, width, eps):
-    """At rule point beta of every face (corners xs (F, 3, 3)): the weight w (F,)
-    (chart area element * J(l) * taper, zero from l >= L_M), u (F,), the chart
-    point q (F, 2) and x = pi l / 2 L_M."""
-    c, e1, e2, nu, k, radius = frame[0:3], frame[3:6], frame[6:9], frame[9:12], frame[12], frame[13]
-    p = beta[0] * xs[:, 0] + beta[1] * xs[:, 1] + beta[2] * xs[:, 2]
-
-    def chart(y):
-        return chart_xy_jax(y, c, e1, e2, nu, k)
-
-    q, j1 = jax.jvp(chart, (p,), (xs[:, 1] - xs[:, 0],))
-    _, j2 = jax.jvp(chart, (p,), (xs[:, 2] - xs[:, 0],))
-    area = 0.5 * (j1[:, 0] * j2[:, 1] - j1[:, 1] * j2[:, 0])
-    u = cartesian_to_jacobi(p, eps)[2]
-    l = jnp.hypot(q[:, 0], q[:, 1])
-    x = 0.5 * np.pi * l / radius
-    safe = jnp.where(x > 1e-8, x, 1.0)
-    sinc = jnp.where(x > 1e-8, jnp.sin(safe) / safe, 1.0 - x * x / 6.0)
-    jac = (0.5 * np.pi / radius) ** 2 * sinc
-    s_t = jnp.clip((l / radius - (1.0 - width)) / width, 0.0, 1.0)
-    tau = jnp.cos(0.5 * np.pi * s_t) ** 2
-    w = jnp.where(l < radius, area * jac * tau, 0.0)
-    return w, u, q, l, jnp.minimum(x, 0.5 * np.pi)
-
-
-def _factors(q, l, x, n_even, n_max):
-    """P_j(2 t^2 - 1) (F, n_even) and g (F, 2 n_max + 1) at chart points q."""
-    t, s = jnp.cos(x), jnp.sin(x)  # phi = pi/2 - x: sin(phi) = cos(x), cos(phi) = sin(x)
-    lsafe = jnp.where(l > 0, l, 1.0)
-    zr = s * jnp.where(l > 0, q[:, 0] / lsafe, 1.0)
-    zi = s * jnp.where(l > 0, q[:, 1] / lsafe, 0.0)
+def _rule_point(beta, p0, p1, p2, a_xy, weight, radius, width, n_even, n_max):
+    """One quadrature point per face: its weight w (F,) and the factorized basis
+    there, P_j(2 t^2 - 1) (F, n_even) and s^k (cos, sin)(k lam) (F, 2 n_max + 1)."""
+    q = beta[0] * p0 + beta[1] * p1 + beta[2] * p2
+    lq, x, w = _point_weight(q, a_xy, weight, radius, width)
+    # phi = pi/2 (1 - l/L): t = sin(phi) = cos(x), s = cos(phi) = sin(x); lam = xi.
+    xc = jnp.minimum(x, 0.5 * np.pi)
+    t, s = jnp.cos(xc), jnp.sin(xc)
+    lsafe = jnp.where(lq > 0, lq, 1.0)
+    c1 = jnp.where(lq > 0, q[:, 0] / lsafe, 1.0)
+    s1 = jnp.where(lq > 0, q[:, 1] / lsafe, 0.0)
+    zr, zi = s * c1, s * s1  # s e^{i lam}
     re, im = jnp.ones_like(s), jnp.zeros_like(s)
     cols = [re]
     for _ in range(n_max):
         re, im = re * zr - im * zi, re * zi + im * zr
         cols += [re, im]
-    return _shifted_legendre(2 * t * t - 1, n_even), jnp.stack(cols, axis=-1)
+    g = jnp.stack(cols, axis=-1)
+    pj = _shifted_legendre(2 * t * t - 1, n_even)
+    return w, pj, g
 
 
-@partial(jax.jit, static_argnums=(4, 5))
-def face_sums(xs, frame, coef, trig_col, n_max, width, eps):
-    """The quadrature of one chunk of faces, reduced to four sums.
+@partial(jax.jit, static_argnums=(5, 6))
+def face_sums(xy, uc, radius, coef, trig_col, n_max, width):
+    """The face quadrature of one chunk of faces, reduced to the sums that give
+    the coefficients directly (detection needs no B).
+
+    The basis is factorized (see :func:`_factor_tables`), so that the sum over
+    the chunk's quadrature points is one small matrix product per rule point,
+    sum_q a_q P_j(2 t_q^2 - 1) g_c(q) (7 x 2 by 25), rather than r = 91 basis
+    values per point; the r coefficients are contracted from it at the end.
 
     Args:
-        xs: (F, 3, 3) corner positions in the normalized frame (padding faces:
-            all corners at one point outside the patch).
-        frame: (14,) c, e1, e2, nu, k, L_M. coef, trig_col: :func:`factor_tables`.
-        n_max (static): N_H. width (static): the taper's share of L_M. eps: the
-            reference spheroid's focal distance.
+        xy: (F, 3, 2) parameter-plane corners (padding faces: all zero).
+        uc: (F, 3) u at the corners.
+        radius: L_M. coef, trig_col: :func:`factor_tables` of n_max.
+        n_max (static): N_H. width (static): the taper's share of L_M.
 
     Returns:
-        (s_eu (r,), s_e (r,), s_wu (), s_w ()): sums over the quadrature points of
-        w e u, w e, w u and w; the coefficients are (s_eu - s_e s_wu / s_w) / 2 pi
-        summed over chunks.
+        (s_eu (r,), s_e (r,), s_wu (), s_w ()): sum_q w e(q) u(q), sum_q w e(q),
+        sum_q w u(q) and sum_q w over the chunk's quadrature points q, with w as
+        in :func:`corner_moments` and u linear in each face; the coefficients are
+        (s_eu - s_e s_wu / s_w) / 2 pi summed over chunks, which is B @ u.
     """
+    p0, p1, p2 = xy[:, 0], xy[:, 1], xy[:, 2]
+    a_xy = _signed_area(p0, p1, p2)
     n_even = coef.shape[0]
     mom = jnp.zeros((2 * n_even, 2 * n_max + 1))
     s_wu, s_w = jnp.zeros(()), jnp.zeros(())
     for k in range(len(RULE_WEIGHTS)):
-        w, u, q, l, x = _point(RULE_POINTS[k], xs, frame, width, eps)
-        w = w * RULE_WEIGHTS[k]
-        pj, g = _factors(q, l, x, n_even, n_max)
-        a = jnp.concatenate([pj * (w * u)[:, None], pj * w[:, None]], axis=1)
+        beta = RULE_POINTS[k]
+        uq = beta[0] * uc[:, 0] + beta[1] * uc[:, 1] + beta[2] * uc[:, 2]
+        w, pj, g = _rule_point(beta, p0, p1, p2, a_xy, RULE_WEIGHTS[k], radius, width, n_even,
+                               n_max)  # fmt: skip
+        a = jnp.concatenate([pj * (w * uq)[:, None], pj * w[:, None]], axis=1)  # (F, 14)
         mom = mom + a.T @ g
-        s_wu = s_wu + w @ u
+        s_wu = s_wu + w @ uq
         s_w = s_w + w.sum()
     s_eu = jnp.sum(coef * mom[:n_even, trig_col], axis=0)
     s_e = jnp.sum(coef * mom[n_even:, trig_col], axis=0)
     return s_eu, s_e, s_wu, s_w
 
 
-def _face_terms(xs, frame, coef, trig_col, n_max, width, eps):
-    """Per face (not summed): (eu (F, r), e (F, r), wu (F,), w (F,))."""
-    n_even = coef.shape[0]
-    r = coef.shape[1]
-    f_n = xs.shape[0]
-    eu, e, wu, ws = jnp.zeros((f_n, r)), jnp.zeros((f_n, r)), jnp.zeros(f_n), jnp.zeros(f_n)
-    for k in range(len(RULE_WEIGHTS)):
-        w, u, q, l, x = _point(RULE_POINTS[k], xs, frame, width, eps)
-        w = w * RULE_WEIGHTS[k]
-        pj, g = _factors(q, l, x, n_even, n_max)
-        basis = (pj @ coef) * g[:, trig_col]
-        eu = eu + basis * (w * u)[:, None]
-        e = e + basis * w[:, None]
-        wu = wu + w * u
-        ws = ws + w
-    return eu, e, wu, ws
+def patch_coefficients(
+    chart, faces: np.ndarray, u_filled: np.ndarray, n_max: int, width: float
+) -> np.ndarray:
+    """The patch's analysed coefficients (r,), B @ u without forming B.
 
-
-@partial(jax.jit, static_argnums=(5, 6))
-def face_derivatives(xs, dirs, frame, coef, trig_col, n_max, width, eps):
-    """Derivatives of :func:`_face_terms` when corner i of every face moves along
-    dirs[:, i] (F, 3, 3) (the spheroidal-height direction of its vertex):
-    four arrays (F, 3, r), (F, 3, r), (F, 3), (F, 3)."""
-
-    def f(y):
-        return _face_terms(y, frame, coef, trig_col, n_max, width, eps)
-
-    outs = []
-    for i in range(3):
-        tangent = jnp.zeros_like(xs).at[:, i].set(dirs[:, i])
-        outs.append(jax.jvp(f, (xs,), (tangent,))[1])
-    return tuple(jnp.stack([o[j] for o in outs], axis=1) for j in range(4))
-
-
-def _chunks(xs_all, frame):
-    """Corners padded to whole chunks; padding faces collapse to a point at 2 L_M
-    from the centre (zero area, outside the patch, away from the chart's origin
-    where its derivatives grow without bound)."""
-    n_f = len(xs_all)
-    n_pad = max(1, -(-n_f // FACE_CHUNK)) * FACE_CHUNK
-    xs = np.empty((n_pad, 3, 3))
-    xs[:n_f] = xs_all
-    xs[n_f:] = frame.centre + 2.0 * frame.radius * frame.e1
-    return xs, n_pad
-
-
-def frame_vector(frame) -> np.ndarray:
-    """A PatchFrame as the (14,) array the kernels take."""
-    return np.concatenate(
-        [frame.centre, frame.e1, frame.e2, frame.normal, [frame.curvature, frame.radius]]
-    )
-
-
-def patch_coefficients(xs_all, frame, n_max: int, width: float, eps: float) -> np.ndarray:
-    """The patch's analysed coefficients (r,) from its faces' corners (F, 3, 3),
-    summed over fixed-size chunks in a fixed order (bit-reproducible)."""
-    xs, n_pad = _chunks(xs_all, frame)
+    ``u_filled`` is u on the filled analysis mesh (``lift @ u``). The same
+    quadrature as :func:`patch_map` (a test holds the two together), reduced
+    on the fly over chunks of ``COEF_CHUNK`` faces; the chunks' sums are added
+    in a fixed order, so the result is reproducible bit for bit.
+    """
+    f = faces[chart.faces]
+    n_f = len(f)
+    n_pad = max(1, -(-n_f // COEF_CHUNK)) * COEF_CHUNK
+    xy = np.zeros((n_pad, 3, 2))
+    xy[:n_f] = chart.xy[f]
+    uc = np.zeros((n_pad, 3))
+    uc[:n_f] = u_filled[f]
+    radius = float(chart.radius)
     coef, trig_col = (jnp.asarray(t) for t in factor_tables(n_max))
-    fv = jnp.asarray(frame_vector(frame))
     parts = [
-        face_sums(jnp.asarray(xs[i : i + FACE_CHUNK]), fv, coef, trig_col, n_max, float(width), eps)
-        for i in range(0, n_pad, FACE_CHUNK)
-    ]
+        face_sums(jnp.asarray(xy[i : i + COEF_CHUNK]), jnp.asarray(uc[i : i + COEF_CHUNK]),
+                  radius, coef, trig_col, n_max, float(width))
+        for i in range(0, n_pad, COEF_CHUNK)
+    ]  # fmt: skip
     s_eu, s_e, s_wu, s_w = (sum(np.asarray(p[j]) for p in parts) for j in range(4))
     return (s_eu - s_e * (s_wu / s_w)) / (2 * np.pi)
 
 
-def patch_map(x, faces, patch, dirs, frame, n_max: int, width: float, eps: float) -> PatchMap:
-    """The patch's :class:`PatchMap`: the derivative of its coefficients with respect
-    to the spheroidal heights of its vertices, with the patch frame held (the
-    embedder's step). ``x`` (n, 3) normalized positions, ``faces`` (m, 3),
-    ``patch`` the patch's face indices, ``dirs`` (n, 3) d x / d u per vertex."""
-    f = faces[patch]
-    xs, n_pad = _chunks(x[f], frame)
-    ds = np.zeros((n_pad, 3, 3))
-    ds[: len(f)] = dirs[f]
-    coef, trig_col = (jnp.asarray(t) for t in factor_tables(n_max))
-    fv = jnp.asarray(frame_vector(frame))
-    vals = [[], [], [], []]
-    dvals = [[], [], [], []]
+def patch_map(chart, faces: np.ndarray, lift: sp.csr_matrix, n_max: int, width: float) -> PatchMap:
+    """Assemble the patch's B (see module docstring).
+
+    ``faces`` index the filled analysis mesh; ``lift`` (n_filled, n_real) maps the
+    real vertices' values to the filled mesh (fan centres are loop means), and
+    B is returned over the real vertices. The quadrature runs in
+    :func:`corner_moments` over fixed-size chunks of ``FACE_CHUNK`` faces (one
+    compilation per N_H); it agrees with :func:`patch_map_reference` to rounding.
+    """
+    f = faces[chart.faces]
+    n_f = len(f)
+    n_pad = max(1, -(-n_f // FACE_CHUNK)) * FACE_CHUNK
+    xy = np.zeros((n_pad, 3, 2))
+    xy[:n_f] = chart.xy[f]
+    radius = float(chart.radius)
+    moms, wsums = [], []
     for i in range(0, n_pad, FACE_CHUNK):
-        xc = jnp.asarray(xs[i : i + FACE_CHUNK])
-        terms = _face_terms_jit(xc, fv, coef, trig_col, n_max, float(width), eps)
-        ders = face_derivatives(
-            xc, jnp.asarray(ds[i : i + FACE_CHUNK]), fv, coef, trig_col, n_max, float(width), eps
-        )
-        for j in range(4):
-            vals[j].append(np.asarray(terms[j]))
-            dvals[j].append(np.asarray(ders[j]))
-    vals = [np.concatenate(v)[: len(f)] for v in vals]
-    dvals = [np.concatenate(v)[: len(f)] for v in dvals]
-    sums = [v.sum(axis=0) for v in vals]
-    s_eu, s_e, s_wu, s_w = sums
-    d_eu, d_e, d_wu, d_w = dvals  # (F, 3, r), (F, 3, r), (F, 3), (F, 3)
-    # d coeffs = (d_eu - d_e ubar - s_e d_ubar) / 2 pi, ubar = s_wu / s_w.
-    ubar = s_wu / s_w
-    d_ubar = (d_wu - ubar * d_w) / s_w  # (F, 3)
-    per_corner = (d_eu - d_e * ubar - d_ubar[..., None] * s_e) / (2 * np.pi)  # (F, 3, r)
-    columns, inv = np.unique(f.ravel(), return_inverse=True)
-    mat = np.zeros((len(columns), per_corner.shape[-1]))
-    np.add.at(mat, inv, per_corner.reshape(-1, per_corner.shape[-1]))
-    return PatchMap(columns=columns, matrix=mat.T.copy())
-
-
-_face_terms_jit = jax.jit(_face_terms, static_argnums=(4, 5))
-
-
-@partial(jax.jit, static_argnums=(4, 5))
-def _frame_jacobian(xs, frame, coef, trig_col, n_max, width, eps):
-    """Forward-mode derivatives of :func:`face_sums` with respect to the first 13
-    entries of ``frame`` (c, e1, e2, nu, k): four arrays (r, 13), (r, 13), (13,), (13,)."""
-
-    def f(head):
-        return face_sums(xs, jnp.concatenate([head, frame[13:]]), coef, trig_col, n_max, width, eps)
-
-    return jax.jacfwd(f)(frame[:13])
-
-
-def frame_sensitivity(xs_all, frame, n_max: int, width: float, eps: float) -> np.ndarray:
-    """d coeffs / d (c, e1, e2, nu, k) (r, 13) of a patch from its faces' corners."""
-    xs, n_pad = _chunks(xs_all, frame)
-    coef, trig_col = (jnp.asarray(t) for t in factor_tables(n_max))
-    fv = jnp.asarray(frame_vector(frame))
-    sums = None
-    ders = None
-    for i in range(0, n_pad, FACE_CHUNK):
-        xc = jnp.asarray(xs[i : i + FACE_CHUNK])
-        v = [np.asarray(a) for a in face_sums(xc, fv, coef, trig_col, n_max, float(width), eps)]
-        d = [np.asarray(a) for a in _frame_jacobian(xc, fv, coef, trig_col, n_max, float(width), eps)]
-        sums = v if sums is None else [a + b for a, b in zip(sums, v, strict=True)]
-        ders = d if ders is None else [a + b for a, b in zip(ders, d, strict=True)]
-    s_eu, s_e, s_wu, s_w = sums
-    d_eu, d_e, d_wu, d_w = ders
-    ubar = s_wu / s_w
-    d_ubar = (d_wu - ubar * d_w) / s_w
-    return (d_eu - d_e * ubar - np.outer(s_e, d_ubar)) / (2 * np.pi)
+        m, w = corner_moments(jnp.asarray(xy[i : i + FACE_CHUNK]), radius, n_max, float(width))
+        moms.append(m)
+        wsums.append(w)
+    mom = np.concatenate([np.asarray(m) for m in moms])[:n_f].reshape(3 * n_f, -1)
+    wsum = np.concatenate([np.asarray(w) for w in wsums])[:n_f].ravel()
+    # A corner counts (its vertex gets a column) when its face has a point inside L_M,
+    # as in the reference, where such a point's interpolation reaches all three corners.
+    live = np.repeat(np.asarray(wsum.reshape(n_f, 3).any(axis=1)), 3)
+    corners = f.ravel()
+    uniq, inv = np.unique(corners[live], return_inverse=True)
+    gather = sp.csr_matrix(
+        (np.ones(int(live.sum())), (inv, np.flatnonzero(live))), shape=(len(uniq), 3 * n_f)
+    )
+    b_local = gather @ mom  # (n_local, r): B's columns on the filled mesh
+    w_local = gather @ wsum  # (n_local,)
+    lift_local = lift[uniq].tocsc()  # (n_local, n_real)
+    columns = np.flatnonzero(lift_local.getnnz(axis=0))
+    lift_local = lift_local[:, columns]
+    b = np.asarray(lift_local.T @ b_local).T / (2 * np.pi)  # (r, c)
+    mean_row = np.asarray(lift_local.T @ w_local).ravel() / w_local.sum()
+    b0 = mom.sum(axis=0) / (2 * np.pi)
+    return PatchMap(columns=columns, matrix=b - np.outer(b0, mean_row))

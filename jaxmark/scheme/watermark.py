@@ -91,7 +91,12 @@ def analyzer_for(n_vertices: int, faces, params: Params) -> Analyzer:
     key = (int(n_vertices), faces.shape, digest, params)
     a = _ANALYZERS.get(key)
     if a is None:
-        a = Analyzer(n_vertices, faces, params)
+        if params.analysis == "surface":
+            from jaxmark.scheme.surface import SurfaceAnalyzer
+
+            a = SurfaceAnalyzer(n_vertices, faces, params)
+        else:
+            a = Analyzer(n_vertices, faces, params)
         _ANALYZERS[key] = a
         while len(_ANALYZERS) > _ANALYZER_CACHE_SIZE:
             _ANALYZERS.popitem(last=False)

@@ -1,0 +1,248 @@
+"""The blind analysis of a mesh with a key (Sections IV.A-C) as a function of the
+SURFACE (``Params(analysis="surface")``), shared by the embedder and the detector.
+
+``SurfaceAnalyzer`` holds what depends only on the connectivity (the analysed
+component); ``Analyzer.analyze(X, streams)`` runs, for vertex positions X:
+
+1. the normalization frame from the moments of the enclosed volume
+   (:mod:`jaxmark.mesh.volume`);
+2. the key's candidate patches, tried in order, until K are accepted: a local
+   frame from area integrals of the surface (:mod:`jaxmark.scheme.surface.layout`), a
+   chart that follows the surface's curvature and its connected region
+   (:mod:`jaxmark.scheme.surface.charts`);
+3. the coefficients by quadrature of the spheroidal height u over each patch's
+   triangles, every quantity evaluated at each quadrature point from its own
+   position (:mod:`jaxmark.scheme.surface.quadrature`).
+
+No vertex count, degree, edge length or index reaches the coefficients: a new
+tessellation of the same surface gives the same analysis up to quadrature
+error. Every step is deterministic: the same positions and key give
+bit-identical coefficients.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax.numpy as jnp
+import numpy as np
+
+from jaxmark.mesh.frame import Frame
+from jaxmark.mesh.geometry import connected_components
+from jaxmark.mesh.volume import volume_frame
+from jaxmark.scheme.analysis import PatchError
+from jaxmark.scheme.params import Params
+from jaxmark.scheme.sampling import PatchMap, analysed_indices
+from jaxmark.scheme.surface.charts import patch_faces
+from jaxmark.scheme.surface.layout import (
+    PatchFrame,
+    Surface,
+    draw_candidates,
+    frame_jacobian,
+    padded_corners,
+    place_frame,
+)
+from jaxmark.scheme.surface.quadrature import frame_sensitivity, patch_coefficients, patch_map
+from jaxmark.spheroidal.coordinates import cartesian_to_jacobi, du_direction
+from jaxmark.spheroidal.legendre import n_coefs
+
+
+class Patch(NamedTuple):
+    """One accepted patch: its candidate id, key point and reference direction,
+    local frame and faces."""
+
+    candidate: int
+    point: np.ndarray
+    reference: np.ndarray
+    frame: PatchFrame
+    faces: np.ndarray
+
+
+class SurfaceAnalysis(NamedTuple):
+    """What the analysis of one mesh with one key gives.
+
+    Attributes:
+        frame: the normalization frame.
+        patch_ids: (K,) indices of the accepted candidates (they pick the rows
+            of the key's watermark sequences).
+        radii: (K,) L_M of the accepted patches.
+        centres: (K, 3) centres in the normalized frame.
+        coeffs: (K, (N_H+1)^2) coefficients; only n >= 1, n + m even are nonzero.
+        maps: per patch, the derivative of its coefficients with respect to the
+            vertices' u (None until :meth:`SurfaceAnalyzer.with_maps`).
+        jacobi: (lam, phi, u) of the analysed vertices, each (n,), in the frame.
+        patches: the accepted :class:`Patch` es.
+        normalized: (n, 3) the analysed vertices in the normalized frame.
+    """
+
+    frame: Frame
+    patch_ids: np.ndarray
+    radii: np.ndarray
+    centres: np.ndarray
+    coeffs: np.ndarray
+    maps: list | None
+    jacobi: tuple
+    patches: tuple
+    normalized: np.ndarray
+
+
+PATCH_SCALES = (1.0, 0.85, 0.7)
+
+
+class Prepared(NamedTuple):
+    """The key-independent part of an analysis (see :meth:`SurfaceAnalyzer.prepare`)."""
+
+    frame: Frame
+    normalized: np.ndarray
+    surface: Surface
+    jacobi: tuple
+
+
+class SurfaceAnalyzer:
+    """Connectivity-dependent parts of the analysis, built once per mesh.
+
+    Only the largest connected component is analysed (and watermarked);
+    ``self.vertices`` are its vertex indices in the mesh.
+    """
+
+    def __init__(self, n_vertices: int, faces: np.ndarray, params: Params):
+        self.params = params
+        faces = np.asarray(faces, dtype=np.int64)
+        labels = connected_components(n_vertices, faces)
+        face_label = labels[faces[:, 0]]
+        main = np.bincount(face_label).argmax()
+        keep_faces = faces[face_label == main]
+        self.vertices = np.unique(keep_faces)
+        remap = np.full(n_vertices, -1, dtype=np.int64)
+        remap[self.vertices] = np.arange(len(self.vertices))
+        self.faces = remap[keep_faces]
+        if len(self.vertices) < 200:
+            raise ValueError(
+                f"mesh has {len(self.vertices)} vertices in its largest component; "
+                "the scheme needs at least 200"
+            )
+        self.rows = analysed_indices(params.n_high)
+
+    def prepare(self, x: np.ndarray) -> Prepared:
+        """The key-independent part of the analysis of positions x (n, 3): the frame,
+        the normalized surface and its spheroidal coordinates."""
+        frame = volume_frame(x, self.faces)
+        y = frame.apply(np.asarray(x, dtype=np.float64))
+        lam, phi, u = (np.asarray(a) for a in cartesian_to_jacobi(y, self.params.eps))
+        return Prepared(frame=frame, normalized=y, surface=Surface(y, self.faces),
+                        jacobi=(lam, phi, u))  # fmt: skip
+
+    def _place(self, surface, cand, unit):
+        """Try the candidates in order; the accepted patches (at most K)."""
+        p = self.params
+        patches = []
+        for j in range(p.n_candidates):
+            r = cand.radii[j] * unit
+            fr = place_frame(surface, cand.points[j], cand.references[j], r, p.min_coherence)
+            if isinstance(fr, str):
+                continue
+            if any(
+                np.linalg.norm(fr.centre - q.frame.centre)
+                < p.min_centre_separation * (r + q.frame.radius)
+                for q in patches
+            ):
+                continue
+            faces, _ = patch_faces(surface, fr, p.surface_fold_ratio)
+            if faces is None:
+                continue
+            patches.append(Patch(j, cand.points[j], cand.references[j], fr, faces))
+            if len(patches) == p.n_patches:
+                break
+        return patches
+
+    def analyze(
+        self, x, streams, require_all: bool = True, prepared=None, with_maps: bool = True
+    ) -> SurfaceAnalysis:
+        """Analyse positions x (len(self.vertices), 3) with the key's streams.
+
+        With ``require_all`` (embedding) fewer than K placeable patches is an
+        error; without it (detection of a possibly attacked mesh) the patches
+        that could be placed are used, each keeping its own watermark row.
+        ``prepared`` (from :meth:`prepare` on the same x) lets many keys share
+        the key-independent work; ``with_maps`` also computes each patch's
+        derivative map (the embedder's step needs it, detection not).
+        """
+        p = self.params
+        pr = self.prepare(x) if prepared is None else prepared
+        cand = draw_candidates(streams, p.n_candidates, p.radius_min, p.radius_max)
+        # L_M in units of the radius of K equal discs covering the surface.
+        unit = np.sqrt(pr.surface.total_area / (np.pi * p.n_patches))
+        # Where K patches do not fit, the same candidates are tried again with all
+        # radii scaled down; embedding and detection follow the same sequence, and
+        # detection falls back to the first scale's partial layout.
+        first = None
+        for scale in PATCH_SCALES:
+            patches = self._place(pr.surface, cand, unit * scale)
+            if len(patches) == p.n_patches:
+                break
+            first = first or patches
+        else:
+            patches = first
+        if len(patches) < (p.n_patches if require_all else 1):
+            raise PatchError(
+                f"only {len(patches)} of {p.n_patches} patches could be placed on this mesh; "
+                "try fewer patches (--patches) or a mesh with more surface detail"
+            )
+        y, f = pr.normalized, self.faces
+        coeffs = np.zeros((len(patches), n_coefs(p.n_high)))
+        for k, q in enumerate(patches):
+            coeffs[k, self.rows] = patch_coefficients(y[f[q.faces]], q.frame, p.n_high, p.taper,
+                                                      p.eps)  # fmt: skip
+        a = SurfaceAnalysis(
+            frame=pr.frame,
+            patch_ids=np.array([q.candidate for q in patches], dtype=np.int64),
+            radii=np.array([q.frame.radius for q in patches]),
+            centres=np.array([q.frame.centre for q in patches]),
+            coeffs=coeffs,
+            maps=None,
+            jacobi=pr.jacobi,
+            patches=tuple(patches),
+            normalized=y,
+        )
+        return self.with_maps(a) if with_maps else a
+
+    def with_maps(self, a: SurfaceAnalysis) -> SurfaceAnalysis:
+        """``a`` with each patch's derivative map (d coeffs[rows] = B @ du[columns])."""
+        if a.maps is not None:
+            return a
+        p = self.params
+        lam, phi, u = a.jacobi
+        dirs = np.asarray(du_direction(lam, phi, u, p.eps))
+        maps: list[PatchMap] = [self._patch_map(a.normalized, dirs, q) for q in a.patches]
+        return a._replace(maps=maps)
+
+    def _patch_map(self, y, dirs, q: Patch) -> PatchMap:
+        """The derivative of a patch's coefficients with respect to the vertices' u,
+        through the quadrature (the frame held) and through the patch frame, which
+        follows the surface (:func:`~jaxmark.scheme.layout.frame_of_surface`)."""
+        p, f = self.params, self.faces
+        direct = patch_map(y, f, q.faces, dirs, q.frame, p.n_high, p.taper, p.eps)
+        g = frame_sensitivity(y[f[q.faces]], q.frame, p.n_high, p.taper, p.eps)  # (r, 13)
+        sets = [padded_corners(y, f, idx) for idx in q.frame.support]
+        hit = y[f[q.frame.face]]
+        jn, jw, jh, jf = frame_jacobian(
+            *[(jnp.asarray(t), jnp.asarray(m)) for t, m, _ in sets[:2]],
+            jnp.asarray(hit),
+            (jnp.asarray(sets[2][0]), jnp.asarray(sets[2][1])),
+            jnp.asarray(q.point),
+            jnp.asarray(q.reference),
+            q.frame.radius,
+        )
+        # Scatter the corners' derivatives onto their vertices, along d x / d u.
+        corner_v = np.concatenate([f[sets[0][2]].ravel(), f[sets[1][2]].ravel(), f[q.frame.face],
+                                   f[sets[2][2]].ravel()])  # fmt: skip
+        grads = np.concatenate([np.asarray(j).reshape(13, -1, 3) for j in (jn, jw, jh, jf)], axis=1)
+        per_corner = np.einsum("tvd,vd->tv", grads, dirs[corner_v])
+        local, inv = np.unique(corner_v, return_inverse=True)
+        tu = np.zeros((13, len(local)))
+        np.add.at(tu.T, inv, per_corner.T)
+        columns = np.union1d(direct.columns, local)
+        mat = np.zeros((g.shape[0], len(columns)))
+        mat[:, np.searchsorted(columns, direct.columns)] += direct.matrix
+        mat[:, np.searchsorted(columns, local)] += g @ tu
+        return PatchMap(columns=columns, matrix=mat)

@@ -1,0 +1,257 @@
+"""Sampling a patch by quadrature over the surface's own triangles (Section IV.C).
+
+The paper samples u on a regular (l, xi) grid located by barycentric
+coordinates (eqs 28-31); a grid point falls in one face or the next, so the
+analysis jumps under tiny changes of the mesh. Here the coefficients are the
+integral over the patch, computed on the actual triangles of the ORIGINAL
+(normalized) surface with a 7-point degree-5 rule per face, every quantity
+evaluated at each quadrature point p from its own position:
+
+* u(p): the spheroidal height of p (eq. 28), not an interpolation of vertex values;
+* (X, Y)(p): the chart of :mod:`jaxmark.scheme.charts`, and the chart's area
+  element at p, the signed area of the image of the face's tangent plane
+  (two forward-mode derivatives of the chart along the face's edges);
+* phi = pi/2 (1 - l/L_M), lambda = xi (eqs 32-34): the measure dOmega =
+  cos(phi) dphi dlambda is J(l) dX dY, J(l) = (pi / 2 L_M) sin(pi l / 2 L_M) / l;
+* the function analysed is tau(l) (u - u_bar): tau a cos^2 taper over the last
+  ``width`` of L_M (a face crossing the border enters smoothly), u_bar the
+  tau-weighted mean of u (so the taper makes no spurious zonal coefficients).
+
+The coefficients are then a smooth function of the vertex positions and of the
+patch frame, the same for any tessellation of the same surface up to the
+quadrature error. The basis is factorized, e_nm = Q_nk(t) s^k trig(k lam)
+(t = sin phi, s = cos phi, k = |m|), Q_nk a polynomial in t^2 expanded in
+shifted Legendre polynomials, so that a rule point costs one small matrix
+product instead of 90 basis values (the tables of :mod:`jaxmark.scheme.sampling`).
+"""
+
+from __future__ import annotations
+
+from functools import partial
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from jaxmark.scheme.sampling import (
+    RULE_POINTS,
+    RULE_WEIGHTS,
+    PatchMap,
+    _shifted_legendre,
+    factor_tables,
+)
+from jaxmark.scheme.surface.charts import chart_xy_jax
+from jaxmark.spheroidal.coordinates import cartesian_to_jacobi
+
+FACE_CHUNK = 4096
+
+
+def _point(beta, xs, frame, width, eps):
+    """At rule point beta of every face (corners xs (F, 3, 3)): the weight w (F,)
+    (chart area element * J(l) * taper, zero from l >= L_M), u (F,), the chart
+    point q (F, 2) and x = pi l / 2 L_M."""
+    c, e1, e2, nu, k, radius = frame[0:3], frame[3:6], frame[6:9], frame[9:12], frame[12], frame[13]
+    p = beta[0] * xs[:, 0] + beta[1] * xs[:, 1] + beta[2] * xs[:, 2]
+
+    def chart(y):
+        return chart_xy_jax(y, c, e1, e2, nu, k)
+
+    q, j1 = jax.jvp(chart, (p,), (xs[:, 1] - xs[:, 0],))
+    _, j2 = jax.jvp(chart, (p,), (xs[:, 2] - xs[:, 0],))
+    area = 0.5 * (j1[:, 0] * j2[:, 1] - j1[:, 1] * j2[:, 0])
+    u = cartesian_to_jacobi(p, eps)[2]
+    l = jnp.hypot(q[:, 0], q[:, 1])
+    x = 0.5 * np.pi * l / radius
+    safe = jnp.where(x > 1e-8, x, 1.0)
+    sinc = jnp.where(x > 1e-8, jnp.sin(safe) / safe, 1.0 - x * x / 6.0)
+    jac = (0.5 * np.pi / radius) ** 2 * sinc
+    s_t = jnp.clip((l / radius - (1.0 - width)) / width, 0.0, 1.0)
+    tau = jnp.cos(0.5 * np.pi * s_t) ** 2
+    w = jnp.where(l < radius, area * jac * tau, 0.0)
+    return w, u, q, l, jnp.minimum(x, 0.5 * np.pi)
+
+
+def _factors(q, l, x, n_even, n_max):
+    """P_j(2 t^2 - 1) (F, n_even) and g (F, 2 n_max + 1) at chart points q."""
+    t, s = jnp.cos(x), jnp.sin(x)  # phi = pi/2 - x: sin(phi) = cos(x), cos(phi) = sin(x)
+    lsafe = jnp.where(l > 0, l, 1.0)
+    zr = s * jnp.where(l > 0, q[:, 0] / lsafe, 1.0)
+    zi = s * jnp.where(l > 0, q[:, 1] / lsafe, 0.0)
+    re, im = jnp.ones_like(s), jnp.zeros_like(s)
+    cols = [re]
+    for _ in range(n_max):
+        re, im = re * zr - im * zi, re * zi + im * zr
+        cols += [re, im]
+    return _shifted_legendre(2 * t * t - 1, n_even), jnp.stack(cols, axis=-1)
+
+
+@partial(jax.jit, static_argnums=(4, 5))
+def face_sums(xs, frame, coef, trig_col, n_max, width, eps):
+    """The quadrature of one chunk of faces, reduced to four sums.
+
+    Args:
+        xs: (F, 3, 3) corner positions in the normalized frame (padding faces:
+            all corners at one point outside the patch).
+        frame: (14,) c, e1, e2, nu, k, L_M. coef, trig_col: :func:`factor_tables`.
+        n_max (static): N_H. width (static): the taper's share of L_M. eps: the
+            reference spheroid's focal distance.
+
+    Returns:
+        (s_eu (r,), s_e (r,), s_wu (), s_w ()): sums over the quadrature points of
+        w e u, w e, w u and w; the coefficients are (s_eu - s_e s_wu / s_w) / 2 pi
+        summed over chunks.
+    """
+    n_even = coef.shape[0]
+    mom = jnp.zeros((2 * n_even, 2 * n_max + 1))
+    s_wu, s_w = jnp.zeros(()), jnp.zeros(())
+    for k in range(len(RULE_WEIGHTS)):
+        w, u, q, l, x = _point(RULE_POINTS[k], xs, frame, width, eps)
+        w = w * RULE_WEIGHTS[k]
+        pj, g = _factors(q, l, x, n_even, n_max)
+        a = jnp.concatenate([pj * (w * u)[:, None], pj * w[:, None]], axis=1)
+        mom = mom + a.T @ g
+        s_wu = s_wu + w @ u
+        s_w = s_w + w.sum()
+    s_eu = jnp.sum(coef * mom[:n_even, trig_col], axis=0)
+    s_e = jnp.sum(coef * mom[n_even:, trig_col], axis=0)
+    return s_eu, s_e, s_wu, s_w
+
+
+def _face_terms(xs, frame, coef, trig_col, n_max, width, eps):
+    """Per face (not summed): (eu (F, r), e (F, r), wu (F,), w (F,))."""
+    n_even = coef.shape[0]
+    r = coef.shape[1]
+    f_n = xs.shape[0]
+    eu, e, wu, ws = jnp.zeros((f_n, r)), jnp.zeros((f_n, r)), jnp.zeros(f_n), jnp.zeros(f_n)
+    for k in range(len(RULE_WEIGHTS)):
+        w, u, q, l, x = _point(RULE_POINTS[k], xs, frame, width, eps)
+        w = w * RULE_WEIGHTS[k]
+        pj, g = _factors(q, l, x, n_even, n_max)
+        basis = (pj @ coef) * g[:, trig_col]
+        eu = eu + basis * (w * u)[:, None]
+        e = e + basis * w[:, None]
+        wu = wu + w * u
+        ws = ws + w
+    return eu, e, wu, ws
+
+
+@partial(jax.jit, static_argnums=(5, 6))
+def face_derivatives(xs, dirs, frame, coef, trig_col, n_max, width, eps):
+    """Derivatives of :func:`_face_terms` when corner i of every face moves along
+    dirs[:, i] (F, 3, 3) (the spheroidal-height direction of its vertex):
+    four arrays (F, 3, r), (F, 3, r), (F, 3), (F, 3)."""
+
+    def f(y):
+        return _face_terms(y, frame, coef, trig_col, n_max, width, eps)
+
+    outs = []
+    for i in range(3):
+        tangent = jnp.zeros_like(xs).at[:, i].set(dirs[:, i])
+        outs.append(jax.jvp(f, (xs,), (tangent,))[1])
+    return tuple(jnp.stack([o[j] for o in outs], axis=1) for j in range(4))
+
+
+def _chunks(xs_all, frame):
+    """Corners padded to whole chunks; padding faces collapse to a point at 2 L_M
+    from the centre (zero area, outside the patch, away from the chart's origin
+    where its derivatives grow without bound)."""
+    n_f = len(xs_all)
+    n_pad = max(1, -(-n_f // FACE_CHUNK)) * FACE_CHUNK
+    xs = np.empty((n_pad, 3, 3))
+    xs[:n_f] = xs_all
+    xs[n_f:] = frame.centre + 2.0 * frame.radius * frame.e1
+    return xs, n_pad
+
+
+def frame_vector(frame) -> np.ndarray:
+    """A PatchFrame as the (14,) array the kernels take."""
+    return np.concatenate(
+        [frame.centre, frame.e1, frame.e2, frame.normal, [frame.curvature, frame.radius]]
+    )
+
+
+def patch_coefficients(xs_all, frame, n_max: int, width: float, eps: float) -> np.ndarray:
+    """The patch's analysed coefficients (r,) from its faces' corners (F, 3, 3),
+    summed over fixed-size chunks in a fixed order (bit-reproducible)."""
+    xs, n_pad = _chunks(xs_all, frame)
+    coef, trig_col = (jnp.asarray(t) for t in factor_tables(n_max))
+    fv = jnp.asarray(frame_vector(frame))
+    parts = [
+        face_sums(jnp.asarray(xs[i : i + FACE_CHUNK]), fv, coef, trig_col, n_max, float(width), eps)
+        for i in range(0, n_pad, FACE_CHUNK)
+    ]
+    s_eu, s_e, s_wu, s_w = (sum(np.asarray(p[j]) for p in parts) for j in range(4))
+    return (s_eu - s_e * (s_wu / s_w)) / (2 * np.pi)
+
+
+def patch_map(x, faces, patch, dirs, frame, n_max: int, width: float, eps: float) -> PatchMap:
+    """The patch's :class:`PatchMap`: the derivative of its coefficients with respect
+    to the spheroidal heights of its vertices, with the patch frame held (the
+    embedder's step). ``x`` (n, 3) normalized positions, ``faces`` (m, 3),
+    ``patch`` the patch's face indices, ``dirs`` (n, 3) d x / d u per vertex."""
+    f = faces[patch]
+    xs, n_pad = _chunks(x[f], frame)
+    ds = np.zeros((n_pad, 3, 3))
+    ds[: len(f)] = dirs[f]
+    coef, trig_col = (jnp.asarray(t) for t in factor_tables(n_max))
+    fv = jnp.asarray(frame_vector(frame))
+    vals = [[], [], [], []]
+    dvals = [[], [], [], []]
+    for i in range(0, n_pad, FACE_CHUNK):
+        xc = jnp.asarray(xs[i : i + FACE_CHUNK])
+        terms = _face_terms_jit(xc, fv, coef, trig_col, n_max, float(width), eps)
+        ders = face_derivatives(
+            xc, jnp.asarray(ds[i : i + FACE_CHUNK]), fv, coef, trig_col, n_max, float(width), eps
+        )
+        for j in range(4):
+            vals[j].append(np.asarray(terms[j]))
+            dvals[j].append(np.asarray(ders[j]))
+    vals = [np.concatenate(v)[: len(f)] for v in vals]
+    dvals = [np.concatenate(v)[: len(f)] for v in dvals]
+    sums = [v.sum(axis=0) for v in vals]
+    s_eu, s_e, s_wu, s_w = sums
+    d_eu, d_e, d_wu, d_w = dvals  # (F, 3, r), (F, 3, r), (F, 3), (F, 3)
+    # d coeffs = (d_eu - d_e ubar - s_e d_ubar) / 2 pi, ubar = s_wu / s_w.
+    ubar = s_wu / s_w
+    d_ubar = (d_wu - ubar * d_w) / s_w  # (F, 3)
+    per_corner = (d_eu - d_e * ubar - d_ubar[..., None] * s_e) / (2 * np.pi)  # (F, 3, r)
+    columns, inv = np.unique(f.ravel(), return_inverse=True)
+    mat = np.zeros((len(columns), per_corner.shape[-1]))
+    np.add.at(mat, inv, per_corner.reshape(-1, per_corner.shape[-1]))
+    return PatchMap(columns=columns, matrix=mat.T.copy())
+
+
+_face_terms_jit = jax.jit(_face_terms, static_argnums=(4, 5))
+
+
+@partial(jax.jit, static_argnums=(4, 5))
+def _frame_jacobian(xs, frame, coef, trig_col, n_max, width, eps):
+    """Forward-mode derivatives of :func:`face_sums` with respect to the first 13
+    entries of ``frame`` (c, e1, e2, nu, k): four arrays (r, 13), (r, 13), (13,), (13,)."""
+
+    def f(head):
+        return face_sums(xs, jnp.concatenate([head, frame[13:]]), coef, trig_col, n_max, width, eps)
+
+    return jax.jacfwd(f)(frame[:13])
+
+
+def frame_sensitivity(xs_all, frame, n_max: int, width: float, eps: float) -> np.ndarray:
+    """d coeffs / d (c, e1, e2, nu, k) (r, 13) of a patch from its faces' corners."""
+    xs, n_pad = _chunks(xs_all, frame)
+    coef, trig_col = (jnp.asarray(t) for t in factor_tables(n_max))
+    fv = jnp.asarray(frame_vector(frame))
+    sums = None
+    ders = None
+    for i in range(0, n_pad, FACE_CHUNK):
+        xc = jnp.asarray(xs[i : i + FACE_CHUNK])
+        v = [np.asarray(a) for a in face_sums(xc, fv, coef, trig_col, n_max, float(width), eps)]
+        d = [
+            np.asarray(a) for a in _frame_jacobian(xc, fv, coef, trig_col, n_max, float(width), eps)
+        ]
+        sums = v if sums is None else [a + b for a, b in zip(sums, v, strict=True)]
+        ders = d if ders is None else [a + b for a, b in zip(ders, d, strict=True)]
+    s_eu, s_e, s_wu, s_w = sums
+    d_eu, d_e, d_wu, d_w = ders
+    ubar = s_wu / s_w
+    d_ubar = (d_wu - ubar * d_w) / s_w
+    return (d_eu - d_e * ubar - np.outer(s_e, d_ubar)) / (2 * np.pi)
