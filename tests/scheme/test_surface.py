@@ -1,0 +1,117 @@
+"""The analysis as a function of the surface (``Params(analysis="surface")``)."""
+
+import numpy as np
+import pytest
+
+import jaxmark
+from jaxmark.mesh.volume import volume_frame
+from jaxmark.mesh.zoo import zoo_mesh
+from jaxmark.scheme.surface import SurfaceAnalyzer
+from jaxmark.scheme.surface.charts import chart_xy
+from jaxmark.scheme.surface.quadrature import patch_coefficients, patch_map
+from jaxmark.spheroidal.coordinates import du_direction
+
+PARAMS = jaxmark.Params(analysis="surface", n_patches=4, n_high=8)
+
+
+def _rotation(seed):
+    q, r = np.linalg.qr(np.random.default_rng(seed).normal(size=(3, 3)))
+    q = q * np.sign(np.diag(r))
+    return q if np.linalg.det(q) > 0 else -q
+
+
+@pytest.fixture(scope="module")
+def blob():
+    return jaxmark.bumpy_blob(subdivisions=4)
+
+
+def test_volume_frame_is_similarity_invariant(blob):
+    v, f = blob
+    r, t, s = _rotation(3), np.array([0.3, -2.0, 5.0]), 2.7
+    w = s * v @ r.T + t
+    a, b = volume_frame(v, f), volume_frame(w, f)
+    np.testing.assert_allclose(a.apply(v), b.apply(w), atol=1e-10)
+
+
+@pytest.mark.parametrize("name", ["torus", "hemisphere", "components"])
+def test_volume_frame_is_a_function_of_the_surface(name):
+    """Two independent tessellations of the same analytic surface: the same frame."""
+    v1, f1 = zoo_mesh(name)
+    v2, f2 = zoo_mesh(name, n=25000, jitter=0.3, seed=4)
+    a, b = volume_frame(v1, f1), volume_frame(v2, f2)
+    angle = np.degrees(np.arccos(np.clip((np.trace(a.rotation @ b.rotation.T) - 1) / 2, -1, 1)))
+    assert angle < 0.05
+    assert np.linalg.norm(a.centroid - b.centroid) * a.scale < 1e-3
+    assert abs(b.scale / a.scale - 1) < 1e-3
+
+
+def test_chart_is_geodesic_polar_on_its_sphere():
+    k, c = 2.0, np.array([0.0, 0.0, 0.5])  # sphere of radius 0.5 centred at the origin
+    e1, e2, nu = np.eye(3)
+    th, ph = np.random.default_rng(0).uniform([0.0, 0.0], [2.5, 2 * np.pi], size=(50, 2)).T
+    p = 0.5 * np.stack([np.sin(th) * np.cos(ph), np.sin(th) * np.sin(ph), np.cos(th)], 1)
+    xy = chart_xy(p, c, e1, e2, nu, k)
+    np.testing.assert_allclose(np.hypot(xy[:, 0], xy[:, 1]), 0.5 * th, rtol=1e-12)
+    np.testing.assert_allclose(np.arctan2(xy[:, 1], xy[:, 0]) % (2 * np.pi), ph, atol=1e-12)
+    # k = 0 on the tangent plane: the plane's own coordinates.
+    np.testing.assert_allclose(chart_xy(p * [1, 1, 0] + c, c, e1, e2, nu, 0.0), p[:, :2])
+
+
+@pytest.fixture(scope="module")
+def analysed(blob):
+    v, f = blob
+    an = SurfaceAnalyzer(len(v), f, PARAMS)
+    return an, v, an.analyze(v, jaxmark.key_streams("surface test"), with_maps=False)
+
+
+def test_analysis_is_deterministic_and_places_the_patches(analysed):
+    an, v, a = analysed
+    assert len(a.patch_ids) == PARAMS.n_patches
+    b = an.analyze(v, jaxmark.key_streams("surface test"), with_maps=False)
+    assert np.array_equal(a.coeffs, b.coeffs)  # bit for bit
+    assert np.all(np.isfinite(a.coeffs))
+
+
+def test_patch_map_matches_finite_differences(analysed):
+    """The derivative map (patch frame held) against central differences of the
+    quadrature when a few vertices move along their spheroidal height."""
+    an, v, a = analysed
+    p = PARAMS
+    q = a.patches[0]
+    lam, phi, u = a.jacobi
+    dirs = np.asarray(du_direction(lam, phi, u, p.eps))
+    m = patch_map(a.normalized, an.faces, q.faces, dirs, q.frame, p.n_high, p.taper, p.eps)
+    y, f = a.normalized, an.faces
+    rng = np.random.default_rng(1)
+    for col in rng.choice(len(m.columns), 3, replace=False):
+        i, h = m.columns[col], 1e-6
+        ys = []
+        for sgn in (1, -1):
+            yy = y.copy()
+            yy[i] += sgn * h * dirs[i]
+            ys.append(patch_coefficients(yy[f[q.faces]], q.frame, p.n_high, p.taper, p.eps))
+        fd = (ys[0] - ys[1]) / (2 * h)
+        np.testing.assert_allclose(m.matrix[:, col], fd, atol=1e-6 * np.abs(fd).max())
+
+
+def test_coefficients_are_a_function_of_the_surface(blob):
+    """Midpoint subdivision of the identical surface keeps the layout and the
+    coefficients (median relative change measured 0.2%; bound 1%)."""
+    import igl
+
+    v, f = blob
+    vs, fs = igl.upsample(v, f)
+    st = jaxmark.key_streams("surface test")
+    a = SurfaceAnalyzer(len(v), f, PARAMS).analyze(v, st, with_maps=False)
+    b = SurfaceAnalyzer(len(vs), fs, PARAMS).analyze(vs, st, with_maps=False)
+    assert np.array_equal(a.patch_ids, b.patch_ids)
+    big = np.abs(a.coeffs) > 10 * PARAMS.t_min
+    rel = np.abs(b.coeffs - a.coeffs)[big] / np.abs(a.coeffs[big])
+    assert np.median(rel) < 0.01
+
+
+def test_embed_refuses_rather_than_return_an_unmarked_mesh(blob):
+    v, f = blob
+    mesh = jaxmark.Mesh(vertices=v, faces=f)
+    with pytest.raises(jaxmark.EmbeddingError, match="did not converge"):
+        jaxmark.embed(mesh, "k", PARAMS.replace(max_iterations=0))
