@@ -1,6 +1,7 @@
 """The ``jaxmark`` command line.
 
     jaxmark embed IN OUT --key KEY [--strength C] [--patches K] [--n-low NL] [--n-high NH]
+        [--analysis smoothed|surface]
     jaxmark detect IN --key KEY [--json]
     jaxmark attack IN OUT NAME [--param name=value ...] --seed S
     jaxmark evaluate --meshes ... --attacks paper|liris|table3|NAME,... --trials N --wrong-keys M
@@ -54,7 +55,8 @@ def _params(args):
 
     changes = {}
     for name, attr in (("strength", "strength"), ("patches", "n_patches"),
-                       ("n_low", "n_low"), ("n_high", "n_high")):  # fmt: skip
+                       ("n_low", "n_low"), ("n_high", "n_high"),
+                       ("analysis", "analysis")):  # fmt: skip
         value = getattr(args, name, None)
         if value is not None:
             changes[attr] = value
@@ -320,6 +322,11 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--patches", type=int, help="number of patches K (default 7)")
         p.add_argument("--n-low", type=int, help="N_L (default 5)")
         p.add_argument("--n-high", type=int, help="N_H (default 12)")
+        p.add_argument(
+            "--analysis", choices=("smoothed", "surface"),
+            help="smoothed (default: the paper's, tied to the connectivity) or surface "
+            "(a function of the surface: survives remeshing; weaker under noise)",
+        )  # fmt: skip
         p.add_argument("--tuned", help="per-degree strengths from `jaxmark tune` (a JSON file)")
 
     p = sub.add_parser("embed", help="watermark a mesh")

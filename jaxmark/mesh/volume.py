@@ -105,3 +105,75 @@ def volume_frame(vertices: np.ndarray, faces: np.ndarray) -> Frame:
             axes[k] = -axes[k]
     axes[2] = np.cross(axes[0], axes[1])
     return Frame(centroid=centroid, rotation=axes, scale=float(np.sqrt(0.6 / evals.sum())))
+
+
+def closing_structure(n_vertices: int, faces: np.ndarray):
+    """What :func:`volume_moments_jax` needs to close and orient a surface: the faces
+    (m, 3) with each component's orientation made outward (rows reversed where its
+    signed volume is negative), and per boundary edge (its two vertices in cap
+    order, its loop). Depends on the connectivity and, for the orientation, on the
+    current positions (taken from ``closed_triangles``'s rule)."""
+    f = np.asarray(faces, dtype=np.int64)
+    loops = boundary_loops(f)
+    a = np.concatenate([np.roll(lp, -1) for lp in loops]) if loops else np.zeros(0, np.int64)
+    b = np.concatenate(loops) if loops else np.zeros(0, np.int64)
+    lid = np.concatenate([np.full(len(lp), k) for k, lp in enumerate(loops)]) if loops else a
+    return f, a, b, lid, len(loops)
+
+
+def volume_moments_jax(y, structure, flip):
+    """(10,) volume, first moments (3) and second moments (6: xx, yy, zz, xy, xz, yz)
+    of the solid a surface closes, as a JAX function of the positions y (n, 3), for
+    the embedder's constraint that a step leaves the normalization frame in place.
+    ``flip`` (m + caps,) is +1 or -1 per triangle (the component orientation)."""
+    import jax
+    import jax.numpy as jnp
+
+    f, a, b, lid, n_loops = structure
+    tri = y[f]
+    if n_loops:
+        pa, pb = y[a], y[b]
+        ln = jnp.linalg.norm(pb - pa, axis=1)
+        mid = 0.5 * (pa + pb) * ln[:, None]
+        apex = (
+            jax.ops.segment_sum(mid, lid, n_loops) / jax.ops.segment_sum(ln, lid, n_loops)[:, None]
+        )
+        caps = jnp.stack([pa, pb, apex[lid]], axis=1)
+        tri = jnp.concatenate([tri, caps])
+    p, q, r = tri[:, 0], tri[:, 1], tri[:, 2]
+    vol = flip * jnp.einsum("ij,ij->i", p, jnp.cross(q, r)) / 6.0
+    s = p + q + r
+    m1 = vol @ s / 4.0
+    sq = p * p + q * q + r * r + s * s
+    cr = lambda i, j: p[:, i] * p[:, j] + q[:, i] * q[:, j] + r[:, i] * r[:, j] + s[:, i] * s[:, j]  # noqa: E731
+    m2 = jnp.stack([vol @ sq[:, 0], vol @ sq[:, 1], vol @ sq[:, 2], vol @ cr(0, 1), vol @ cr(0, 2),
+                    vol @ cr(1, 2)]) / 20.0  # fmt: skip
+    return jnp.concatenate([vol.sum()[None], m1, m2])
+
+
+def triangle_flips(vertices, structure) -> np.ndarray:
+    """+1 / -1 per triangle of :func:`volume_moments_jax` (faces, then caps): the sign
+    that makes each component's closed volume positive (as in ``closed_triangles``)."""
+    f, a, b, lid, n_loops = structure
+    v = np.asarray(vertices, dtype=np.float64)
+    labels = connected_components(len(v), f)
+    comp = np.concatenate([labels[f[:, 0]], labels[b]]) if n_loops else labels[f[:, 0]]
+    tri = closed_triangles_unoriented(v, structure)
+    o = tri.reshape(-1, 3).mean(axis=0)
+    vol = _tet_volumes(tri, o)
+    sign = np.sign(np.bincount(comp, weights=vol))
+    sign[sign == 0] = 1.0
+    return sign[comp]
+
+
+def closed_triangles_unoriented(v, structure) -> np.ndarray:
+    f, a, b, lid, n_loops = structure
+    tri = [v[f]]
+    if n_loops:
+        pa, pb = v[a], v[b]
+        ln = np.linalg.norm(pb - pa, axis=1)
+        apex = np.zeros((n_loops, 3))
+        np.add.at(apex, lid, 0.5 * (pa + pb) * ln[:, None])
+        apex /= np.bincount(lid, weights=ln, minlength=n_loops)[:, None]
+        tri.append(np.stack([pa, pb, apex[lid]], axis=1))
+    return np.concatenate(tri)

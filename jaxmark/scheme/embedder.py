@@ -152,7 +152,9 @@ def closed_loop(analyzer: Analyzer, x0: np.ndarray, streams, verbose=None):
         # step lost ground (the chord has drifted too far from this iterate).
         stale = solver is not None and len(trace.d_low) > 1 and score < last_score
         if solver is None or stale or not np.array_equal(solver.patch_ids, a.patch_ids):
-            solver = GramSolver(analyzer.with_maps(a), mass, len(rows))
+            a = analyzer.with_maps(a)
+            cons = analyzer.frame_constraints(a) if hasattr(analyzer, "frame_constraints") else None
+            solver = GramSolver(a, mass, len(rows), cons)
         last_score = score
         g, du = solver.step(a, resid, p.eps, x, step_cap)
         trace.rms_step.append(float(np.sqrt(np.mean(du**2))))
@@ -168,8 +170,10 @@ def closed_loop(analyzer: Analyzer, x0: np.ndarray, streams, verbose=None):
         else:
             x = x + g
     if best[2] is None or not float(best[2].log10_pfa_low) <= np.log10(p.pfa):
-        got = "no iterate within the distortion budget" if best[2] is None else (
-            f"D_L={float(best[2].d_low):.4f} (log10 Pfa {float(best[2].log10_pfa_low):.1f})"
+        got = (
+            "no iterate within the distortion budget"
+            if best[2] is None
+            else (f"D_L={float(best[2].d_low):.4f} (log10 Pfa {float(best[2].log10_pfa_low):.1f})")
         )
         raise EmbeddingError(
             f"embedding did not converge: after {len(trace.d_low) - 1} iterations the best "
@@ -190,7 +194,7 @@ class GramSolver:
     blocks rather than of one dense (K r) x n product.
     """
 
-    def __init__(self, a, mass, n_rows):
+    def __init__(self, a, mass, n_rows, constraints=None):
         maps = a.maps
         self.patch_ids = np.array(a.patch_ids)
         self.maps = maps
@@ -212,24 +216,68 @@ class GramSolver:
                 bll = slice(l * n_rows, (l + 1) * n_rows)
                 gram[blk, bll] = off
                 gram[bll, blk] = off.T
-        gram[np.diag_indices_from(gram)] += 1e-14 * np.trace(gram) / len(gram)
-        self.factor = sla.cho_factor(gram)
         self.columns = np.unique(np.concatenate([m.columns for m in maps]))
+        # Optional rows that the step must leave unchanged (the moments the frame
+        # is computed from), over the patches' vertices only: [B; C] du = [r; 0].
+        self.cons = None
+        if constraints is not None:
+            cc = constraints[:, self.columns]
+            cc = cc / np.maximum(np.linalg.norm(cc, axis=1, keepdims=True), 1e-300)
+            self.cons = cc
+            q = len(cc)
+            big = np.zeros((k_n * n_rows + q, k_n * n_rows + q))
+            big[: k_n * n_rows, : k_n * n_rows] = gram
+            minv_c = 1.0 / mass[self.columns]
+            for k, m in enumerate(maps):
+                pos = np.searchsorted(self.columns, m.columns)
+                blk = slice(k * n_rows, (k + 1) * n_rows)
+                off = (m.matrix * self.minv[k]) @ cc[:, pos].T
+                big[blk, k_n * n_rows :] = off
+                big[k_n * n_rows :, blk] = off.T
+            big[k_n * n_rows :, k_n * n_rows :] = (cc * minv_c) @ cc.T
+            self.minv_c = minv_c
+            gram = big
+        self.gram = gram
+        self.scale = np.trace(gram) / len(gram)
+        self.lam = 1e-14
+        self.factor = self._factor(self.lam)
 
-    def du(self, resid, n):
-        """du (n,) for a residual (K, n_rows)."""
-        y = sla.cho_solve(self.factor, resid.ravel())
+    def _factor(self, lam):
+        g = self.gram.copy()
+        g[np.diag_indices_from(g)] += lam * self.scale
+        return sla.cho_factor(g)
+
+    def du(self, resid, n, cap=np.inf):
+        """du (n,) for a residual (K, n_rows): the minimum-norm step, or, where that
+        moves some vertex by more than ``cap``, the Levenberg-Marquardt step
+        M^-1 B^T (B M^-1 B^T + lam I)^-1 r with the smallest lam (by factors of 10)
+        that keeps within it: a patch with fewer degrees of freedom than
+        coefficients gets a bounded step, never a singular one."""
+        lam = self.lam
+        du = self._solve(resid, n, self.factor)
+        while float(np.max(np.abs(du))) > cap and lam < 1e6:
+            lam = max(lam * 10.0, 1e-8)
+            du = self._solve(resid, n, self._factor(lam))
+        return du
+
+    def _solve(self, resid, n, factor):
+        rhs = resid.ravel()
+        if self.cons is not None:
+            rhs = np.concatenate([rhs, np.zeros(len(self.cons))])
+        y = sla.cho_solve(factor, rhs)
         du = np.zeros(n)
         r = self.n_rows
         for k, m in enumerate(self.maps):
             du[m.columns] += self.minv[k] * (m.matrix.T @ y[k * r : (k + 1) * r])
+        if self.cons is not None:
+            du[self.columns] += self.minv_c * (self.cons.T @ y[len(self.maps) * r :])
         return du
 
     def step(self, a, resid, eps, x, cap=np.inf):
         """The displacement (n, 3) of positions x along the spheroidal height of
         analysis ``a`` (its frame and coordinates), and du on the moved vertices;
-        a step whose largest |du| exceeds ``cap`` (normalized units) is scaled down."""
-        du_full = self.du(resid, len(x))
+        no vertex moves by more than ``cap`` (normalized units; see :meth:`du`)."""
+        du_full = self.du(resid, len(x), cap)
         peak = float(np.max(np.abs(du_full)))
         if peak > cap:
             du_full *= cap / peak

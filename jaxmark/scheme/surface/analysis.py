@@ -24,12 +24,18 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
 from jaxmark.mesh.frame import Frame
 from jaxmark.mesh.geometry import connected_components
-from jaxmark.mesh.volume import volume_frame
+from jaxmark.mesh.volume import (
+    closing_structure,
+    triangle_flips,
+    volume_frame,
+    volume_moments_jax,
+)
 from jaxmark.scheme.analysis import PatchError
 from jaxmark.scheme.params import Params
 from jaxmark.scheme.sampling import PatchMap, analysed_indices
@@ -86,7 +92,7 @@ class SurfaceAnalysis(NamedTuple):
     normalized: np.ndarray
 
 
-PATCH_SCALES = (1.0, 0.85, 0.7)
+PATCH_SCALES = (1.0, 0.85, 0.7, 0.55, 0.4)
 
 
 class Prepared(NamedTuple):
@@ -122,6 +128,16 @@ class SurfaceAnalyzer:
                 "the scheme needs at least 200"
             )
         self.rows = analysed_indices(params.n_high)
+        self.closing = closing_structure(len(self.vertices), self.faces)
+
+    def frame_constraints(self, a: SurfaceAnalysis) -> np.ndarray:
+        """(10, n): the derivatives of the enclosed volume's moments (the frame's
+        data) with respect to the vertices' u; the embedder's step keeps them."""
+        flip = triangle_flips(a.normalized, self.closing)
+        jac = jax.jacrev(volume_moments_jax)(jnp.asarray(a.normalized), self.closing, flip)
+        lam, phi, u = a.jacobi
+        dirs = np.asarray(du_direction(lam, phi, u, self.params.eps))
+        return np.einsum("qnd,nd->qn", np.asarray(jac), dirs)
 
     def prepare(self, x: np.ndarray) -> Prepared:
         """The key-independent part of the analysis of positions x (n, 3): the frame,
@@ -170,8 +186,11 @@ class SurfaceAnalyzer:
         p = self.params
         pr = self.prepare(x) if prepared is None else prepared
         cand = draw_candidates(streams, p.n_candidates, p.radius_min, p.radius_max)
-        # L_M in units of the radius of K equal discs covering the surface.
-        unit = np.sqrt(pr.surface.total_area / (np.pi * p.n_patches))
+        # L_M in units of the radius of K equal discs covering the unit sphere (the
+        # frame maps a ball to the unit ball): a constant of the frame, not the
+        # surface's area, which noise raises and smoothing lowers (each by about
+        # 1%) and which every vertex moves, so that the radii would move with them.
+        unit = np.sqrt(4.0 / p.n_patches)
         # Where K patches do not fit, the same candidates are tried again with all
         # radii scaled down; embedding and detection follow the same sequence, and
         # detection falls back to the first scale's partial layout.
