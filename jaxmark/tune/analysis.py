@@ -189,6 +189,11 @@ class DiffAnalysis:
     @classmethod
     def build(cls, analyzer, analyses, frame: str = "smoothed") -> DiffAnalysis:
         """From ``analyzer`` and an Analysis (or a list of them, same mesh)."""
+        if analyzer.params.analysis != "smoothed":
+            raise ValueError(
+                "the tuner differentiates the smoothed analysis only; "
+                f"Params(analysis={analyzer.params.analysis!r}) is not supported yet"
+            )
         if hasattr(analyses, "maps"):
             analyses = [analyses]
         if frame not in ("smoothed", "frozen"):

@@ -115,3 +115,23 @@ def test_embed_refuses_rather_than_return_an_unmarked_mesh(blob):
     mesh = jaxmark.Mesh(vertices=v, faces=f)
     with pytest.raises(jaxmark.EmbeddingError, match="did not converge"):
         jaxmark.embed(mesh, "k", PARAMS.replace(max_iterations=0))
+
+
+def test_step_is_bounded_on_a_patch_with_fewer_vertices_than_coefficients():
+    """A patch map with 20 columns for 45 rows has a singular Gram matrix: the
+    minimum-norm step is huge; the Levenberg-Marquardt step stays within the cap."""
+    from types import SimpleNamespace
+
+    from jaxmark.scheme.embedder import GramSolver
+    from jaxmark.scheme.sampling import PatchMap
+
+    rng = np.random.default_rng(0)
+    b = rng.normal(size=(45, 20)) * np.geomspace(1, 1e-9, 20)
+    a = SimpleNamespace(maps=[PatchMap(np.arange(20), b)], patch_ids=np.array([0]))
+    solver = GramSolver(a, np.ones(20), 45)
+    resid = rng.normal(size=(1, 45)) * 1e-3
+    free = solver.du(resid, 20)
+    bounded = solver.du(resid, 20, cap=1e-2)
+    assert np.abs(free).max() > 1e-2
+    assert np.abs(bounded).max() <= 1e-2
+    assert np.all(np.isfinite(bounded))
