@@ -81,6 +81,26 @@ class PatchError(ValueError):
     """Fewer patches could be placed than the scheme needs."""
 
 
+def largest_component(n_vertices: int, faces: np.ndarray):
+    """(vertex indices in the mesh, faces re-indexed to them) of the largest connected
+    component (by faces), which the scheme analyses and marks; a ValueError when it
+    has fewer than 200 vertices."""
+    faces = np.asarray(faces, dtype=np.int64)
+    labels = connected_components(n_vertices, faces)
+    face_label = labels[faces[:, 0]]
+    main = np.bincount(face_label).argmax()
+    keep_faces = faces[face_label == main]
+    vertices = np.unique(keep_faces)
+    remap = np.full(n_vertices, -1, dtype=np.int64)
+    remap[vertices] = np.arange(len(vertices))
+    if len(vertices) < 200:
+        raise ValueError(
+            f"mesh has {len(vertices)} vertices in its largest component; "
+            "the scheme needs at least 200"
+        )
+    return vertices, remap[keep_faces]
+
+
 class Analyzer:
     """Connectivity-dependent parts of the analysis, built once per mesh.
 
@@ -95,19 +115,7 @@ class Analyzer:
 
     def __init__(self, n_vertices: int, faces: np.ndarray, params: Params):
         self.params = params
-        labels = connected_components(n_vertices, faces)
-        face_label = labels[faces[:, 0]]
-        main = np.bincount(face_label).argmax()
-        keep_faces = faces[face_label == main]
-        self.vertices = np.unique(keep_faces)
-        remap = np.full(n_vertices, -1, dtype=np.int64)
-        remap[self.vertices] = np.arange(len(self.vertices))
-        self.faces = remap[keep_faces]
-        if len(self.vertices) < 200:
-            raise ValueError(
-                f"mesh has {len(self.vertices)} vertices in its largest component; "
-                "the scheme needs at least 200"
-            )
+        self.vertices, self.faces = largest_component(n_vertices, faces)
         self.fill = fill_holes(len(self.vertices), self.faces)
         self.smoother = Smoother(self.fill.n_vertices, self.fill.faces, params.smoothing)
         self.rows = analysed_indices(params.n_high)

@@ -29,14 +29,13 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxmark.mesh.frame import Frame
-from jaxmark.mesh.geometry import connected_components
 from jaxmark.mesh.volume import (
     closing_structure,
     triangle_flips,
     volume_frame,
     volume_moments_jax,
 )
-from jaxmark.scheme.analysis import PatchError
+from jaxmark.scheme.analysis import PatchError, largest_component
 from jaxmark.scheme.params import Params
 from jaxmark.scheme.sampling import PatchMap, analysed_indices
 from jaxmark.scheme.surface.charts import patch_faces
@@ -113,20 +112,7 @@ class SurfaceAnalyzer:
 
     def __init__(self, n_vertices: int, faces: np.ndarray, params: Params):
         self.params = params
-        faces = np.asarray(faces, dtype=np.int64)
-        labels = connected_components(n_vertices, faces)
-        face_label = labels[faces[:, 0]]
-        main = np.bincount(face_label).argmax()
-        keep_faces = faces[face_label == main]
-        self.vertices = np.unique(keep_faces)
-        remap = np.full(n_vertices, -1, dtype=np.int64)
-        remap[self.vertices] = np.arange(len(self.vertices))
-        self.faces = remap[keep_faces]
-        if len(self.vertices) < 200:
-            raise ValueError(
-                f"mesh has {len(self.vertices)} vertices in its largest component; "
-                "the scheme needs at least 200"
-            )
+        self.vertices, self.faces = largest_component(n_vertices, faces)
         self.rows = analysed_indices(params.n_high)
         self.closing = closing_structure(len(self.vertices), self.faces)
 

@@ -40,6 +40,7 @@ from jaxmark.scheme.sampling import (
     _shifted_legendre,
     factor_tables,
 )
+from jaxmark.scheme.sampling import _point_weight as point_weight
 from jaxmark.scheme.surface.charts import chart_xy_jax
 from jaxmark.spheroidal.coordinates import cartesian_to_jacobi
 
@@ -60,14 +61,7 @@ def _point(beta, xs, frame, width, eps):
     _, j2 = jax.jvp(chart, (p,), (xs[:, 2] - xs[:, 0],))
     area = 0.5 * (j1[:, 0] * j2[:, 1] - j1[:, 1] * j2[:, 0])
     u = cartesian_to_jacobi(p, eps)[2]
-    l = jnp.hypot(q[:, 0], q[:, 1])
-    x = 0.5 * np.pi * l / radius
-    safe = jnp.where(x > 1e-8, x, 1.0)
-    sinc = jnp.where(x > 1e-8, jnp.sin(safe) / safe, 1.0 - x * x / 6.0)
-    jac = (0.5 * np.pi / radius) ** 2 * sinc
-    s_t = jnp.clip((l / radius - (1.0 - width)) / width, 0.0, 1.0)
-    tau = jnp.cos(0.5 * np.pi * s_t) ** 2
-    w = jnp.where(l < radius, area * jac * tau, 0.0)
+    l, x, w = point_weight(q, area, 1.0, radius, width)
     return w, u, q, l, jnp.minimum(x, 0.5 * np.pi)
 
 
