@@ -44,7 +44,7 @@ def load(name):
     return zoo_mesh(name)
 
 
-def run_one(name, v, f, analysis, key):
+def run_one(name, v, f, analysis, key, wrong_keys=1):
     params = jaxmark.Params(analysis=analysis)
     mesh = jaxmark.Mesh(vertices=v, faces=f)
     rec = {"mesh": name, "analysis": analysis, "key": key, "vertices": len(v)}
@@ -61,7 +61,11 @@ def run_one(name, v, f, analysis, key):
     t = time.perf_counter()
     rec["d_low"] = float(jaxmark.detect(marked, key, params).d_low)
     rec["detect_s"] = time.perf_counter() - t
-    rec["d_low_wrong_key"] = float(jaxmark.detect(marked, key + "-wrong", params).d_low)
+    wrong = [float(jaxmark.detect(marked, f"{key}-wrong-{i}", params).d_low)
+             for i in range(wrong_keys)]  # fmt: skip
+    rec["d_low_wrong_key"] = wrong[0]
+    rec["h0_wrong_keys"] = {"n": len(wrong), "mean": float(np.mean(wrong)),
+                            "std": float(np.std(wrong)), "max": float(np.max(wrong))}  # fmt: skip
     for att in ATTACKS:
         fn, kw = PAPER_ATTACKS.get(att) or LIRIS_ATTACKS[att]
         va, fa = fn(mv, f, **kw, seed=1)
@@ -97,7 +101,10 @@ def main():
     ap.add_argument("--analyses", default="surface,smoothed")
     ap.add_argument("--keys", type=int, default=1)
     ap.add_argument("--out", default=str(OUT))
+    ap.add_argument("--wrong-keys", type=int, default=1, help="wrong keys per embedding (H0)")
+    ap.add_argument("--attacks", default=",".join(ATTACKS), help="presets, comma-separated")
     args = ap.parse_args()
+    ATTACKS[:] = args.attacks.split(",")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     records = []
@@ -108,7 +115,7 @@ def main():
             continue
         for analysis in args.analyses.split(","):
             for k in range(args.keys):
-                rec = run_one(name, *mesh, analysis, f"bench key {k}")
+                rec = run_one(name, *mesh, analysis, f"bench key {k}", args.wrong_keys)
                 rec["load_average"] = os.getloadavg()[0]
                 records.append(rec)
                 print(json.dumps(rec), flush=True)
