@@ -22,9 +22,14 @@ embedding solves for the mesh whose blind analysis lands on the targets:
   and its factorized Gram matrix from the first analysis (a chord method:
   B is rebuilt only when the iterate places a different set of patches or
   the last step lost ground), so that an iteration costs one blind analysis
-  and no more. The iterate
-  returned is the best one seen, and its detection figures are those that
-  ``detect`` will report on it.
+  and no more. With the surface analysis the maps also run through the patch
+  frames, and extra rows keep the volume moments (the frame's data) fixed;
+* bounds: a step that would move some vertex by more than half the distortion
+  budget (``displacement_budget``) becomes a Levenberg-Marquardt step that does
+  not, so a patch with fewer degrees of freedom than coefficients never gets a
+  singular step. The iterate returned is the best one seen within the budget;
+  when it is not detected at ``params.pfa``, :class:`EmbeddingError` is raised
+  instead of returning it.
 """
 
 from __future__ import annotations
