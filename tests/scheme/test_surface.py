@@ -135,3 +135,30 @@ def test_step_is_bounded_on_a_patch_with_fewer_vertices_than_coefficients():
     assert np.abs(free).max() > 1e-2
     assert np.abs(bounded).max() <= 1e-2
     assert np.all(np.isfinite(bounded))
+
+
+def test_full_map_follows_the_patch_frames(analysed, monkeypatch):
+    """The map with the patch-frame path (what the embedder's step uses) against
+    central differences of the whole blind analysis, the volume frame held (the step
+    keeps the volume moments fixed by separate rows)."""
+    import jaxmark.scheme.surface.analysis as surface_analysis
+
+    an, v, a = analysed
+    a = an.with_maps(a)
+    monkeypatch.setattr(surface_analysis, "volume_frame", lambda x, faces: a.frame)
+    lam, phi, u = a.jacobi
+    dirs = np.asarray(du_direction(lam, phi, u, PARAMS.eps))
+    st = jaxmark.key_streams("surface test")
+    m = a.maps[1]
+    rng = np.random.default_rng(2)
+    for col in rng.choice(len(m.columns), 2, replace=False):
+        i, h = m.columns[col], 1e-6
+        out = []
+        for sgn in (1, -1):
+            y = a.normalized.copy()
+            y[i] += sgn * h * dirs[i]
+            b = an.analyze(a.frame.invert(y), st, with_maps=False)
+            assert np.array_equal(b.patch_ids, a.patch_ids)
+            out.append(b.coeffs[1, an.rows])
+        fd = (out[0] - out[1]) / (2 * h)
+        np.testing.assert_allclose(m.matrix[:, col], fd, atol=1e-4 * np.abs(fd).max())

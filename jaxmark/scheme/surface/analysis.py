@@ -224,24 +224,20 @@ class SurfaceAnalyzer:
     def _patch_map(self, y, dirs, q: Patch) -> PatchMap:
         """The derivative of a patch's coefficients with respect to the vertices' u,
         through the quadrature (the frame held) and through the patch frame, which
-        follows the surface (:func:`~jaxmark.scheme.layout.frame_of_surface`)."""
+        follows the surface (:func:`~jaxmark.scheme.surface.layout.frame_of_surface`)."""
         p, f = self.params, self.faces
         direct = patch_map(y, f, q.faces, dirs, q.frame, p.n_high, p.taper, p.eps)
         g = frame_sensitivity(y[f[q.faces]], q.frame, p.n_high, p.taper, p.eps)  # (r, 13)
         sets = [padded_corners(y, f, idx) for idx in q.frame.support]
-        hit = y[f[q.frame.face]]
-        jn, jw, jh, jf = frame_jacobian(
-            *[(jnp.asarray(t), jnp.asarray(m)) for t, m, _ in sets[:2]],
-            jnp.asarray(hit),
-            (jnp.asarray(sets[2][0]), jnp.asarray(sets[2][1])),
+        jacs = frame_jacobian(
+            *[(jnp.asarray(t), jnp.asarray(m)) for t, m, _ in sets],
             jnp.asarray(q.point),
             jnp.asarray(q.reference),
             q.frame.radius,
         )
         # Scatter the corners' derivatives onto their vertices, along d x / d u.
-        corner_v = np.concatenate([f[sets[0][2]].ravel(), f[sets[1][2]].ravel(), f[q.frame.face],
-                                   f[sets[2][2]].ravel()])  # fmt: skip
-        grads = np.concatenate([np.asarray(j).reshape(13, -1, 3) for j in (jn, jw, jh, jf)], axis=1)
+        corner_v = np.concatenate([f[full].ravel() for _, _, full in sets])
+        grads = np.concatenate([np.asarray(j).reshape(13, -1, 3) for j in jacs], axis=1)
         per_corner = np.einsum("tvd,vd->tv", grads, dirs[corner_v])
         local, inv = np.unique(corner_v, return_inverse=True)
         tu = np.zeros((13, len(local)))

@@ -204,12 +204,12 @@ def place_frame(surface: Surface, point, reference, radius: float, min_coherence
     return PatchFrame(c, e1, e2, nu, k, float(radius), face, coh, (near, win, fit))
 
 
-def frame_of_surface(near, win, hit, fit, point, reference, radius):
+def frame_of_surface(near, win, fit, point, reference, radius):
     """The patch frame (13,) = c, e1, e2, nu, k as a JAX function of the corner
     positions of the faces each step of :func:`place_frame` used: ``near``, ``win``
-    and ``fit`` are (corners (P, 3, 3), mask (P,)) pairs (padding rows masked out),
-    ``hit`` (3, 3) the centre's face. The same arithmetic as :func:`place_frame`,
-    for the embedder's derivatives of the frame with respect to the vertices."""
+    and ``fit`` are (corners (P, 3, 3), mask (P,)) pairs (padding rows masked out).
+    The same arithmetic as :func:`place_frame`, for the embedder's derivatives of
+    the frame with respect to the vertices."""
     s = WINDOW * radius
 
     def faces_data(tri):
@@ -232,7 +232,6 @@ def frame_of_surface(near, win, hit, fit, point, reference, radius):
     cw = ((w * area) @ cen) / (w @ area)
     nvec = w @ avec
     nu = nvec / jnp.linalg.norm(nvec)
-    del hit
     c = cw
     t = reference - (reference @ nu) * nu
     e1 = t / jnp.linalg.norm(t)
@@ -248,15 +247,15 @@ def frame_of_surface(near, win, hit, fit, point, reference, radius):
 
 
 @jax.jit
-def frame_jacobian(near, win, hit, fit, point, reference, radius):
-    """d frame / d corners of :func:`frame_of_surface`: for each of near, win, hit,
-    fit an array (13, P, 3, 3) ((13, 3, 3) for hit)."""
+def frame_jacobian(near, win, fit, point, reference, radius):
+    """d frame / d corners of :func:`frame_of_surface`: for each of near, win, fit
+    an array (13, P, 3, 3)."""
 
-    def f(tn, tw, th, tf):
-        return frame_of_surface((tn, near[1]), (tw, win[1]), th, (tf, fit[1]), point,
-                                reference, radius)  # fmt: skip
+    def f(tn, tw, tf):
+        return frame_of_surface((tn, near[1]), (tw, win[1]), (tf, fit[1]), point, reference,
+                                radius)  # fmt: skip
 
-    return jax.jacrev(f, argnums=(0, 1, 2, 3))(near[0], win[0], hit, fit[0])
+    return jax.jacrev(f, argnums=(0, 1, 2))(near[0], win[0], fit[0])
 
 
 SUPPORT_BUCKET = 1024
