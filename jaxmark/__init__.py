@@ -46,6 +46,7 @@ def _persistent_compilation_cache() -> None:
 
 _persistent_compilation_cache()
 
+from jaxmark.batch import detect_many  # noqa: E402
 from jaxmark.mesh.io import Mesh, MeshError, load_mesh, save_mesh  # noqa: E402
 from jaxmark.mesh.procedural import bumpy_blob, bumpy_torus  # noqa: E402
 from jaxmark.mesh.smoothing import SmoothingParams  # noqa: E402
@@ -70,6 +71,7 @@ __all__ = [
     "bumpy_torus",
     "derive_key",
     "detect",
+    "detect_many",
     "embed",
     "key_streams",
     "load_mesh",

@@ -3,6 +3,7 @@
     jaxmark embed IN OUT --key KEY [--strength C] [--patches K] [--n-low NL] [--n-high NH]
         [--analysis smoothed|surface]
     jaxmark detect IN --key KEY [--json]
+    jaxmark detect IN [IN ...] | DIR --key KEY   (one JSON line a suspect)
     jaxmark attack IN OUT NAME [--param name=value ...] --seed S
     jaxmark evaluate --meshes ... --attacks paper|liris|table3|NAME,... --trials N --wrong-keys M
                      --out DIR [--method spheroidal,cho-mean,cho-variance] [--cho-bits B]
@@ -106,7 +107,9 @@ def _cmd_detect(args):
 
     params = _params(args)
     key = _key(args)
-    det = detect(load_mesh(args.input), key, params)
+    if len(args.input) > 1 or Path(args.input[0]).is_dir():
+        return _detect_batch(args.input, key, params)
+    det = detect(load_mesh(args.input[0]), key, params)
     if args.json:
         print(json.dumps(det.as_dict()))
     else:
@@ -117,6 +120,19 @@ def _cmd_detect(args):
             f"(Pfa 10^{det.log10_pfa_high:.1f}); {det.n_low}+{det.n_high} coefficients, "
             f"{det.n_patches} patches"
         )
+
+
+def _detect_batch(paths, key, params):
+    """Several suspects (or a folder): one JSON line each on stdout, as it is done."""
+    from jaxmark.batch import detect_many
+
+    failed = total = 0
+    for row in detect_many(paths, key, params):
+        total += 1
+        failed += "error" in row
+        print(json.dumps(row), flush=True)
+    if failed:
+        raise CLIError(f"{failed} of {total} suspects could not be analysed (see their JSON lines)")
 
 
 def _parse_value(text: str):
@@ -309,6 +325,23 @@ def _cmd_tune(args):
     )
 
 
+DETECT_HELP = """\
+Test suspects for a key's watermark.
+
+With one file, print the verdict (with --json: the Detection as JSON).
+
+With several files or folders (a folder: its mesh files, sorted by name, not
+recursive), screen them all in one process, sharing the compiled kernels and
+the key's derivation, and print one JSON line per suspect as it is done:
+  {"path": ..., <the Detection fields, as --json prints them>}
+  {"path": ..., "error": "<one line>"}   (a file that cannot be loaded or
+                                           analysed: reported, then skipped)
+Exit status 0 when every suspect was analysed, watermarked or not; 2 when any
+errored. Example:
+  jaxmark detect suspects/ extra.ply --key-file key.txt > verdicts.jsonl
+"""
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="jaxmark", description=__doc__.split("\n\n")[0])
     sub = ap.add_subparsers(dest="command", required=True)
@@ -338,11 +371,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-v", "--verbose", action="store_true", help="print each iteration")
     p.set_defaults(func=_cmd_embed)
 
-    p = sub.add_parser("detect", help="test a mesh for a key's watermark")
-    p.add_argument("input")
+    p = sub.add_parser(
+        "detect",
+        help="test a mesh (or many) for a key's watermark",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description=DETECT_HELP,
+    )
+    p.add_argument(
+        "input",
+        nargs="+",
+        metavar="SUSPECT",
+        help="a mesh file (.obj .ply .off .stl .glb) or a folder",
+    )
     key_args(p)
     scheme_args(p)
-    p.add_argument("--json", action="store_true", help="print the Detection as JSON")
+    p.add_argument(
+        "--json", action="store_true", help="print the Detection as JSON (always, for many)"
+    )
     p.set_defaults(func=_cmd_detect)
 
     p = sub.add_parser("attack", help="apply a named attack (a preset or a function)")
