@@ -1,7 +1,9 @@
 """Error budget of the surface analysis under attacks that keep the connectivity:
 the attacked mesh analysed as it is, then with the UNATTACKED mesh's patch frames
-(centre, axes, curvature; same faces), then also with its volume frame. Where D_L
-recovers says which stage loses the mark.
+(centre, axes, curvature; same faces), then also with its volume frame; and, one
+at a time, only the patch centre, only the axes (normal, e1, e2) or only the
+curvature taken from the unattacked mesh (the rest of each patch frame placed on
+the attacked one). Where D_L recovers says which stage loses the mark.
 
     python benchmarks/bench_budget.py --meshes fandisk --keys 1
 
@@ -22,6 +24,7 @@ import numpy as np
 import jaxmark
 from jaxmark.attacks import ATTACKS
 from jaxmark.scheme.surface import SurfaceAnalyzer
+from jaxmark.scheme.surface.layout import Surface, place_frame
 from jaxmark.scheme.surface.quadrature import patch_coefficients
 from jaxmark.scheme.watermark import detection_from_coeffs
 from jaxmark.spheroidal.legendre import n_coefs
@@ -44,12 +47,34 @@ def load(name):
     return zoo_mesh(name)
 
 
-def coeffs_with(an, frame, patches, x, p):
+def coeffs_with(an, frame, patches, x, p, frames=None):
     y = frame.apply(x)
     c = np.zeros((len(patches), n_coefs(p.n_high)))
     for k, q in enumerate(patches):
-        c[k, an.rows] = patch_coefficients(y[an.faces[q.faces]], q.frame, p.n_high, p.taper, p.eps)
+        fr = q.frame if frames is None else frames[k]
+        c[k, an.rows] = patch_coefficients(y[an.faces[q.faces]], fr, p.n_high, p.taper, p.eps)
     return c
+
+
+def mixed_frames(an, a0, xa, part):
+    """The unattacked patches' frames placed again on the attacked surface (in the
+    unattacked volume frame), with ``part`` ("centre", "axes" or "curvature") taken
+    from the unattacked frame."""
+    y = a0.frame.apply(xa)
+    surface = Surface(y, an.faces)
+    out = []
+    for q in a0.patches:
+        att = place_frame(surface, q.point, q.reference, q.frame.radius, 0.0)
+        if isinstance(att, str):
+            return None
+        clean = q.frame
+        if part == "centre":
+            out.append(att._replace(centre=clean.centre))
+        elif part == "axes":
+            out.append(att._replace(normal=clean.normal, e1=clean.e1, e2=clean.e2))
+        else:
+            out.append(att._replace(curvature=clean.curvature))
+    return out
 
 
 def main():
@@ -90,23 +115,48 @@ def main():
                 rec["clean_patch_and_volume_frames"] = float(
                     detection_from_coeffs(c, a0.patch_ids, st, p).d_low
                 )
+                for part in ("centre", "axes", "curvature"):
+                    frames = mixed_frames(an, a0, xa, part)
+                    rec[f"clean_{part}_only"] = (
+                        None
+                        if frames is None
+                        else float(
+                            detection_from_coeffs(
+                                coeffs_with(an, a0.frame, a0.patches, xa, p, frames),
+                                a0.patch_ids,
+                                st,
+                                p,
+                            ).d_low
+                        )
+                    )
                 rec["load_average"] = os.getloadavg()[0]
                 records.append(rec)
                 print(json.dumps(rec), flush=True)
     out = ROOT / "benchmarks" / "results"
     (out / "budget.json").write_text(json.dumps(records, indent=1))
-    lines = ["| mesh | key | attack | D_L as analysed | + unattacked patch frames | + unattacked volume frame |",
-             "|---|---|---|---|---|---|"]  # fmt: skip
+    lines = ["| mesh | key | attack | D_L as analysed | + unattacked patch frames | + unattacked volume frame | unattacked centre only | axes only | curvature only |",
+             "|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+
+    def cell(x):
+        return "-" if x is None else f"{x:.3f}"
+
     for r in records:
         lines.append(
             f"| {r['mesh']} | {r['key']} | {r['attack']} | {r['full']:.3f} | "
-            f"{r['clean_patch_frames']:.3f} | {r['clean_patch_and_volume_frames']:.3f} |"
+            f"{r['clean_patch_frames']:.3f} | {r['clean_patch_and_volume_frames']:.3f} | "
+            f"{cell(r['clean_centre_only'])} | {cell(r['clean_axes_only'])} | "
+            f"{cell(r['clean_curvature_only'])} |"
         )
     (out / "budget.md").write_text(
         "# Error budget of the surface analysis (same-connectivity attacks)\n\n"
         "`python benchmarks/bench_budget.py --meshes "
         + args.meshes
-        + "`\n\n"
+        + f" --keys {args.keys}`\n\n"
+        "D_L of the marked mesh under each attack (detection at Pfa 1e-9 needs about "
+        "0.75), with stages taken from the UNATTACKED mesh. The last three columns: "
+        "the unattacked volume frame, each patch frame placed again on the attacked "
+        "surface, and only its centre, only its axes (normal, e1, e2) or only its "
+        "curvature from the unattacked frame. Written by `bench_budget.py`.\n\n"
         + "\n".join(lines)
         + "\n"
     )
