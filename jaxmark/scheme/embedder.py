@@ -161,7 +161,8 @@ def closed_loop(analyzer: Analyzer, x0: np.ndarray, streams, verbose=None):
             cons = analyzer.frame_constraints(a) if hasattr(analyzer, "frame_constraints") else None
             solver = GramSolver(a, mass, len(rows), cons)
         last_score = score
-        g, du = solver.step(a, resid, p.eps, x, step_cap)
+        dirs = analyzer.step_directions(a) if hasattr(analyzer, "step_directions") else None
+        g, du = solver.step(a, resid, p.eps, x, step_cap, dirs)
         trace.rms_step.append(float(np.sqrt(np.mean(du**2))))
         # Anderson acceleration (type II) of the fixed-point map x -> x + g(x).
         hist_x.append(x.copy())
@@ -278,10 +279,12 @@ class GramSolver:
             du[self.columns] += self.minv_c * (self.cons.T @ y[len(self.maps) * r :])
         return du
 
-    def step(self, a, resid, eps, x, cap=np.inf):
+    def step(self, a, resid, eps, x, cap=np.inf, directions=None):
         """The displacement (n, 3) of positions x along the spheroidal height of
-        analysis ``a`` (its frame and coordinates), and du on the moved vertices;
-        no vertex moves by more than ``cap`` (normalized units; see :meth:`du`)."""
+        analysis ``a`` (its frame and coordinates), or along ``directions`` (n, 3),
+        unit vectors in the normalized frame, where the analysis gives them; and
+        du on the moved vertices; no vertex moves by more than ``cap`` (normalized
+        units; see :meth:`du`)."""
         du_full = self.du(resid, len(x), cap)
         peak = float(np.max(np.abs(du_full)))
         if peak > cap:
@@ -290,7 +293,10 @@ class GramSolver:
         lam, phi, u = a.jacobi
         # The whole array goes through the transform (a fixed shape: no new
         # compilation per iterate); only the patches' vertices take the result.
-        moved = a.frame.invert(np.asarray(jacobi_to_cartesian(lam, phi, u + du_full, eps)))
+        if directions is None:
+            moved = a.frame.invert(np.asarray(jacobi_to_cartesian(lam, phi, u + du_full, eps)))
+        else:
+            moved = a.frame.invert(a.normalized + du_full[:, None] * directions)
         g = np.zeros_like(x)
         g[cols] = moved[cols] - x[cols]
         return g, du_full[cols]

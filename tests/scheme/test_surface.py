@@ -146,8 +146,8 @@ def test_full_map_follows_the_patch_frames(analysed, monkeypatch):
     an, v, a = analysed
     a = an.with_maps(a)
     monkeypatch.setattr(surface_analysis, "volume_frame", lambda x, faces: a.frame)
-    lam, phi, u = a.jacobi
-    dirs = np.asarray(du_direction(lam, phi, u, PARAMS.eps))
+    dirs = an.step_directions(a)
+    assert np.allclose(np.linalg.norm(dirs, axis=1), 1.0)
     st = jaxmark.key_streams("surface test")
     m = a.maps[1]
     rng = np.random.default_rng(2)

@@ -48,7 +48,7 @@ from jaxmark.scheme.surface.layout import (
     place_frame,
 )
 from jaxmark.scheme.surface.quadrature import frame_sensitivity, patch_coefficients, patch_map
-from jaxmark.spheroidal.coordinates import cartesian_to_jacobi, du_direction
+from jaxmark.spheroidal.coordinates import cartesian_to_jacobi
 from jaxmark.spheroidal.legendre import n_coefs
 
 
@@ -121,9 +121,22 @@ class SurfaceAnalyzer:
         data) with respect to the vertices' u; the embedder's step keeps them."""
         flip = triangle_flips(a.normalized, self.closing)
         jac = jax.jacrev(volume_moments_jax)(jnp.asarray(a.normalized), self.closing, flip)
-        lam, phi, u = a.jacobi
-        dirs = np.asarray(du_direction(lam, phi, u, self.params.eps))
-        return np.einsum("qnd,nd->qn", np.asarray(jac), dirs)
+        return np.einsum("qnd,nd->qn", np.asarray(jac), self.step_directions(a))
+
+    def step_directions(self, a: SurfaceAnalysis) -> np.ndarray:
+        """(n, 3) the direction the embedder moves each vertex along, in the
+        normalized frame: the unit area-weighted vertex normal. This analysis sees
+        the surface, not the vertices: a tangential move changes nothing, so the
+        paper's direction of the spheroidal height u, nearly tangent wherever the
+        surface is steep to the reference spheroid (a torus's top and inner rim),
+        would need many times the distortion budget to move the coefficients."""
+        y, f = a.normalized, self.faces
+        fn = np.cross(y[f[:, 1]] - y[f[:, 0]], y[f[:, 2]] - y[f[:, 0]])
+        vn = np.zeros_like(y)
+        for c in range(3):
+            np.add.at(vn, f[:, c], fn)
+        norm = np.linalg.norm(vn, axis=1, keepdims=True)
+        return np.divide(vn, norm, out=np.zeros_like(vn), where=norm > 0)
 
     def prepare(self, x: np.ndarray) -> Prepared:
         """The key-independent part of the analysis of positions x (n, 3): the frame,
@@ -215,9 +228,7 @@ class SurfaceAnalyzer:
         """``a`` with each patch's derivative map (d coeffs[rows] = B @ du[columns])."""
         if a.maps is not None:
             return a
-        p = self.params
-        lam, phi, u = a.jacobi
-        dirs = np.asarray(du_direction(lam, phi, u, p.eps))
+        dirs = self.step_directions(a)
         maps: list[PatchMap] = [self._patch_map(a.normalized, dirs, q) for q in a.patches]
         return a._replace(maps=maps)
 

@@ -12,10 +12,18 @@ little):
 2. soft nearest point: the mean of the surface weighted by
    exp(-|p - q|^2 / 2 s^2) (s = ``WINDOW`` L_M): on a plane it is the foot of q,
    it averages noise, and it is defined for any shape;
-3. window: around that point, the Gaussian-weighted mean position and mean
-   normal of the surface; the normal's coherence |int w n dA| / int w dA says
-   whether the window sees one sheet (a candidate below ``min_coherence`` is
-   skipped: two sheets or a sharp fold);
+3. window: around that point, the Gaussian-weighted mean position of the surface
+   (width s) and its mean normal over a broader window (width ``NORMAL_WINDOW``
+   s); the normal's coherence |int w n dA| / int w dA in the narrow window says
+   whether it sees one sheet (a candidate below ``min_coherence`` is skipped: two
+   sheets or a sharp fold). The normal's window is broad so that the patch frame
+   does not follow the patch: with a window of the patch's own size, tilting the
+   patch tilts its frame with it, the tilt-like coefficients (|m| = 1, above all
+   n = 1) hardly change, and the closed loop needed up to 10x the distortion
+   budget to move them (torus: the minimum-norm step 3.0x the cap with width s,
+   2.4x with 2 s, 0.75x with 3 s; the embedding then converges in 8
+   iterations, D_L 1.000, where it stalled at 0.86). Area vectors telescope, so
+   the broad window also averages out what noise and Taubin smoothing do;
 4. the centre c: the window mean itself (inside a convex surface by about
    k s^2 / 2, which the chart's central projection absorbs: a point of the
    surface right below c has l = 0); the face where the line through c along
@@ -41,6 +49,7 @@ from scipy.spatial import cKDTree
 
 SEED_RADIUS = 1.2
 WINDOW = 0.7
+NORMAL_WINDOW = 3.0
 CURVATURE_REACH = 1.5
 MIN_REFERENCE = 0.5
 
@@ -112,18 +121,20 @@ class Surface:
         return (w @ self.centroid[idx]) / w.sum(), idx
 
     def window(self, c: np.ndarray, s: float):
-        """(weighted mean position, unit mean normal, coherence, faces) of a Gaussian
-        window of width s around c."""
-        idx = np.asarray(self.tree.query_ball_point(c, 4.0 * s), dtype=np.int64)
+        """(weighted mean position and coherence of a Gaussian window of width s
+        around c, unit mean normal of one of width ``NORMAL_WINDOW`` s, faces)."""
+        idx = np.asarray(self.tree.query_ball_point(c, 4.0 * NORMAL_WINDOW * s), dtype=np.int64)
         if len(idx) == 0:
             return c, None, 0.0, idx
         d2 = ((self.centroid[idx] - c) ** 2).sum(axis=1)
         w = np.exp(-d2 / (2 * s * s)) * self.area[idx]
-        nvec = (w[:, None] * self.normal[idx]).sum(axis=0)
+        coherence = float(np.linalg.norm(w @ self.normal[idx]) / w.sum())
+        wn = np.exp(-d2 / (2 * (NORMAL_WINDOW * s) ** 2)) * self.area[idx]
+        nvec = wn @ self.normal[idx]
         norm = np.linalg.norm(nvec)
         if not norm > 0:
             return c, None, 0.0, idx
-        return (w @ self.centroid[idx]) / w.sum(), nvec / norm, float(norm / w.sum()), idx
+        return (w @ self.centroid[idx]) / w.sum(), nvec / norm, coherence, idx
 
     def line_hit(self, c: np.ndarray, nu: np.ndarray, reach: float):
         """(face, point) where the line c + t nu meets the surface, smallest |t|, or None."""
@@ -228,9 +239,10 @@ def frame_of_surface(near, win, fit, point, reference, radius):
     c0 = (w @ cen) / w.sum()
     (tri, mask) = win
     cen, area, avec = faces_data(tri)
-    w = jnp.exp(-jnp.sum((cen - c0) ** 2, axis=1) / (2 * s * s)) * mask
+    d2 = jnp.sum((cen - c0) ** 2, axis=1)
+    w = jnp.exp(-d2 / (2 * s * s)) * mask
     cw = ((w * area) @ cen) / (w @ area)
-    nvec = w @ avec
+    nvec = (jnp.exp(-d2 / (2 * (NORMAL_WINDOW * s) ** 2)) * mask) @ avec
     nu = nvec / jnp.linalg.norm(nvec)
     c = cw
     t = reference - (reference @ nu) * nu
