@@ -162,3 +162,46 @@ def test_full_map_follows_the_patch_frames(analysed, monkeypatch):
             out.append(b.coeffs[1, an.rows])
         fd = (out[0] - out[1]) / (2 * h)
         np.testing.assert_allclose(m.matrix[:, col], fd, atol=1e-4 * np.abs(fd).max())
+
+
+def test_step_directions_are_the_vertex_normals(blob):
+    """The embedder moves vertices along their unit normals (outward on a closed
+    surface: the enclosed volume grows along them)."""
+    v, f = blob
+    an = SurfaceAnalyzer(len(v), f, PARAMS)
+    a = an.analyze(v, jaxmark.key_streams("surface test"), with_maps=False)
+    d = an.step_directions(a)
+    assert np.allclose(np.linalg.norm(d, axis=1), 1.0)
+    y = a.normalized
+
+    def volume(yy):
+        t = yy[f]
+        return np.einsum("ij,ij->i", t[:, 0], np.cross(t[:, 1], t[:, 2])).sum() / 6.0
+
+    assert volume(y + 1e-4 * d) > volume(y) > 0
+    # On a sphere (frame centred on it) the normals are radial.
+    import trimesh
+
+    s = trimesh.creation.icosphere(subdivisions=3)
+    vs, fs = np.asarray(s.vertices) * 2.0 + 1.0, np.asarray(s.faces)
+    an = SurfaceAnalyzer(len(vs), fs, PARAMS)
+    a = an.analyze(vs, jaxmark.key_streams("surface test"), with_maps=False)
+    radial = a.normalized / np.linalg.norm(a.normalized, axis=1)[:, None]
+    assert np.min(np.einsum("ij,ij->i", an.step_directions(a), radial)) > 0.999
+
+
+def test_embedding_converges_on_a_torus():
+    """Genus 1, 4k vertices: with the spheroidal-height step and a patch normal of
+    the patch's own size the loop needed 11 iterations and MRMS 3.0e-4 here (and
+    stalled at D_L 0.78 on the 10k torus); along the normals with the broad normal
+    window it takes 2 and 7.7e-5."""
+    from jaxmark import metrics
+
+    v, f = zoo_mesh("torus", n=4000)
+    p = jaxmark.Params(analysis="surface", n_patches=4, n_high=8)
+    mesh = jaxmark.Mesh(vertices=v, faces=f)
+    marked, trace = jaxmark.embed(mesh, "torus test", p, return_trace=True)
+    assert len(trace.d_low) - 1 <= 4
+    assert trace.d_low[-1] >= 0.999
+    assert metrics.mrms(v, f, np.asarray(marked.vertices), f) <= 1.5e-4
+    assert jaxmark.detect(marked, "torus test", p).watermarked

@@ -23,7 +23,11 @@ little):
    budget to move them (torus: the minimum-norm step 3.0x the cap with width s,
    2.4x with 2 s, 0.75x with 3 s; the embedding then converges in 8
    iterations, D_L 1.000, where it stalled at 0.86). Area vectors telescope, so
-   the broad window also averages out what noise and Taubin smoothing do;
+   the broad window also averages out what noise and Taubin smoothing do. A
+   candidate is skipped where the two windows' normals differ by more than
+   ``MIN_AGREEMENT`` (cosine): there the broad window sees the surface turn away
+   (a hemisphere's rim), the chart along it is crushed, and one such patch
+   needed 35x the budget;
 4. the centre c: the window mean itself (inside a convex surface by about
    k s^2 / 2, which the chart's central projection absorbs: a point of the
    surface right below c has l = 0); the face where the line through c along
@@ -50,6 +54,7 @@ from scipy.spatial import cKDTree
 SEED_RADIUS = 1.2
 WINDOW = 0.7
 NORMAL_WINDOW = 3.0
+MIN_AGREEMENT = 0.9
 CURVATURE_REACH = 1.5
 MIN_REFERENCE = 0.5
 
@@ -122,19 +127,22 @@ class Surface:
 
     def window(self, c: np.ndarray, s: float):
         """(weighted mean position and coherence of a Gaussian window of width s
-        around c, unit mean normal of one of width ``NORMAL_WINDOW`` s, faces)."""
+        around c, unit mean normal of one of width ``NORMAL_WINDOW`` s, faces, and
+        the cosine between the two windows' mean normals)."""
         idx = np.asarray(self.tree.query_ball_point(c, 4.0 * NORMAL_WINDOW * s), dtype=np.int64)
         if len(idx) == 0:
-            return c, None, 0.0, idx
+            return c, None, 0.0, idx, 0.0
         d2 = ((self.centroid[idx] - c) ** 2).sum(axis=1)
         w = np.exp(-d2 / (2 * s * s)) * self.area[idx]
-        coherence = float(np.linalg.norm(w @ self.normal[idx]) / w.sum())
+        narrow = w @ self.normal[idx]
+        coherence = float(np.linalg.norm(narrow) / w.sum())
         wn = np.exp(-d2 / (2 * (NORMAL_WINDOW * s) ** 2)) * self.area[idx]
         nvec = wn @ self.normal[idx]
-        norm = np.linalg.norm(nvec)
-        if not norm > 0:
-            return c, None, 0.0, idx
-        return (w @ self.centroid[idx]) / w.sum(), nvec / norm, coherence, idx
+        norm, nn = np.linalg.norm(nvec), np.linalg.norm(narrow)
+        if not (norm > 0 and nn > 0):
+            return c, None, 0.0, idx, 0.0
+        agreement = float(nvec @ narrow / (norm * nn))
+        return (w @ self.centroid[idx]) / w.sum(), nvec / norm, coherence, idx, agreement
 
     def line_hit(self, c: np.ndarray, nu: np.ndarray, reach: float):
         """(face, point) where the line c + t nu meets the surface, smallest |t|, or None."""
@@ -197,9 +205,11 @@ def place_frame(surface: Surface, point, reference, radius: float, min_coherence
     reason (a short string) it was skipped."""
     s = WINDOW * radius
     c0, near = surface.soft_nearest(point, s)
-    cw, nu, coh, win = surface.window(c0, s)
+    cw, nu, coh, win, agreement = surface.window(c0, s)
     if nu is None or coh < min_coherence:
         return "coherence"
+    if agreement < MIN_AGREEMENT:
+        return "normal"
     hit = surface.line_hit(cw, nu, 2.0 * radius)
     if hit is None:
         return "no surface along the normal"
