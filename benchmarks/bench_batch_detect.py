@@ -45,6 +45,7 @@ from pathlib import Path
 
 import jax
 import numpy as np
+from _machine import cpu_model
 
 import jaxmark
 from jaxmark import EmbeddingError, Mesh, Params, PatchError, embed, save_mesh
@@ -56,17 +57,6 @@ KEY = "bench key"  # takes the mark on the capsule and the torus at 10k vertices
 MARKED_SHAPES = ("capsule", "torus", "c_shape")
 PLAIN_SHAPES = ("capsule", "c_shape", "torus")
 FORMATS = ("obj", "ply", "off")
-
-
-def cpu_model() -> str:
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
 
 
 def git_commit() -> str:

@@ -20,6 +20,7 @@ import os
 from pathlib import Path
 
 import numpy as np
+from bench_surface import load
 
 import jaxmark
 from jaxmark.attacks import ATTACKS
@@ -30,21 +31,8 @@ from jaxmark.scheme.watermark import detection_from_coeffs
 from jaxmark.spheroidal.legendre import n_coefs
 
 ROOT = Path(__file__).resolve().parents[1]
-SHARED = ROOT.parent / "shared" / "meshes"
 STEPS = {"noise 0.3%": ("uniform_noise", {"percent": 0.3}), "Taubin 2": ("taubin_smoothing",
                                                                           {"iterations": 2})}  # fmt: skip
-
-
-def load(name):
-    for ext in ("obj", "ply"):
-        if (SHARED / f"{name}.{ext}").exists():
-            m = jaxmark.load_mesh(SHARED / f"{name}.{ext}")
-            return np.asarray(m.vertices), np.asarray(m.faces)
-    if name in ("fandisk", "bunny", "horse", "igea"):
-        return None
-    from jaxmark.mesh.zoo import zoo_mesh
-
-    return zoo_mesh(name)
 
 
 def coeffs_with(an, frame, patches, x, p, frames=None):
@@ -149,9 +137,7 @@ def main():
         )
     (out / "budget.md").write_text(
         "# Error budget of the surface analysis (same-connectivity attacks)\n\n"
-        "`python benchmarks/bench_budget.py --meshes "
-        + args.meshes
-        + f" --keys {args.keys}`\n\n"
+        "`python benchmarks/bench_budget.py --meshes " + args.meshes + f" --keys {args.keys}`\n\n"
         "D_L of the marked mesh under each attack (detection at Pfa 1e-9 needs about "
         "0.75), with stages taken from the UNATTACKED mesh. The last three columns: "
         "the unattacked volume frame, each patch frame placed again on the attacked "

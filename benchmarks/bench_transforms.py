@@ -34,6 +34,7 @@ from pathlib import Path
 import jax
 import jax.numpy as jnp
 import numpy as np
+from _machine import cpu_model
 
 import jaxmark  # noqa: F401  (float64)
 from jaxmark.spheroidal import (
@@ -52,23 +53,13 @@ except ImportError:  # optional benchmark dependency
     ducc0 = None
 
 
-def _cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
-
-
 def _machine_info() -> dict:
     info = {
         "nproc": os.cpu_count(),
         "nproc_affinity": len(os.sched_getaffinity(0))
         if hasattr(os, "sched_getaffinity")
         else None,
-        "cpu": _cpu_model(),
+        "cpu": cpu_model(),
         "platform": platform.platform(),
         "python": sys.version.split()[0],
         "jax": jax.__version__,

@@ -35,6 +35,7 @@ from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection  # noq
 from PIL import Image  # noqa: E402
 
 import jaxmark  # noqa: E402
+from jaxmark.mesh.geometry import vertex_normals  # noqa: E402
 from jaxmark.scheme.analysis import Analyzer  # noqa: E402
 from jaxmark.scheme.charts import build_chart  # noqa: E402
 from jaxmark.scheme.layout import draw_candidates  # noqa: E402
@@ -86,15 +87,6 @@ def patch_borders(mesh: jaxmark.Mesh, params: jaxmark.Params):
         )  # fmt: skip
         out.append((chart.l[:n], chart.radius))
     return analyzer.vertices, out
-
-
-def vertex_normals(v: np.ndarray, f: np.ndarray) -> np.ndarray:
-    fn = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
-    vn = np.zeros_like(v)
-    for k in range(3):
-        np.add.at(vn, f[:, k], fn)
-    norm = np.linalg.norm(vn, axis=1, keepdims=True)
-    return np.divide(vn, norm, out=np.zeros_like(vn), where=norm > 0)
 
 
 def draw(ax, v, f, rgb, elev, azim):

@@ -1,4 +1,5 @@
-"""Basic triangle-mesh geometry: face areas and normals, vertex areas, adjacency.
+"""Basic triangle-mesh geometry: face areas and normals, vertex normals and areas,
+adjacency.
 
 All functions take plain arrays: ``vertices`` float64 (n, 3), ``faces`` int64 (m, 3).
 """
@@ -16,6 +17,18 @@ def face_normals_areas(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndar
     dbl = np.linalg.norm(cross, axis=1)
     normals = np.divide(cross, dbl[:, None], out=np.zeros_like(cross), where=dbl[:, None] > 0)
     return normals, 0.5 * dbl
+
+
+def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Unit area-weighted vertex normals (n, 3): the normalized sum of the incident
+    faces' area vectors (zero at unreferenced vertices)."""
+    v0, v1, v2 = (vertices[faces[:, k]] for k in range(3))
+    cross = np.cross(v1 - v0, v2 - v0)
+    acc = np.zeros_like(vertices, dtype=np.float64)
+    for k in range(3):
+        np.add.at(acc, faces[:, k], cross)
+    norm = np.linalg.norm(acc, axis=1, keepdims=True)
+    return np.divide(acc, norm, out=np.zeros_like(acc), where=norm > 0)
 
 
 def face_areas(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:

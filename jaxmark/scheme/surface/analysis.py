@@ -29,6 +29,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxmark.mesh.frame import Frame
+from jaxmark.mesh.geometry import vertex_normals
 from jaxmark.mesh.volume import (
     closing_structure,
     triangle_flips,
@@ -130,13 +131,7 @@ class SurfaceAnalyzer:
         paper's direction of the spheroidal height u, nearly tangent wherever the
         surface is steep to the reference spheroid (a torus's top and inner rim),
         would need many times the distortion budget to move the coefficients."""
-        y, f = a.normalized, self.faces
-        fn = np.cross(y[f[:, 1]] - y[f[:, 0]], y[f[:, 2]] - y[f[:, 0]])
-        vn = np.zeros_like(y)
-        for c in range(3):
-            np.add.at(vn, f[:, c], fn)
-        norm = np.linalg.norm(vn, axis=1, keepdims=True)
-        return np.divide(vn, norm, out=np.zeros_like(vn), where=norm > 0)
+        return vertex_normals(a.normalized, self.faces)
 
     def prepare(self, x: np.ndarray) -> Prepared:
         """The key-independent part of the analysis of positions x (n, 3): the frame,
