@@ -132,9 +132,9 @@ def cho_key(key) -> ChoKey:
         return key
     import jax
 
-    from jaxmark.scheme.keys import KeyStreams, _as_key
+    from jaxmark.scheme.keys import KeyStreams, as_key
 
-    base = key.watermark if isinstance(key, KeyStreams) else _as_key(key)
+    base = key.watermark if isinstance(key, KeyStreams) else as_key(key)
     k = jax.random.fold_in(base, _KEY_DOMAIN)
     return ChoKey(np.asarray(jax.random.key_data(k), dtype=np.uint32))
 

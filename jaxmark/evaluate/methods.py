@@ -47,10 +47,11 @@ from jaxmark.evaluate.store import DEFAULT_METHOD
 from jaxmark.mesh.io import Mesh
 from jaxmark.scheme import watermark as scheme
 from jaxmark.scheme.analysis import Analyzer, PatchError
+from jaxmark.scheme.batch_detection import batch_detection_ratio
 from jaxmark.scheme.embedder import ratios, strengths
+from jaxmark.scheme.h0_sequences import random_watermarks
 from jaxmark.scheme.keys import key_streams
 from jaxmark.scheme.params import Params
-from jaxmark.scheme.statistics import batch_detection_ratio, random_watermarks
 
 __all__ = [
     "DEFAULT_METHOD",

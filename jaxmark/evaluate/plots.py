@@ -82,7 +82,7 @@ def plot_roc(cells: dict, mesh: str, path: Path, h0: str = "full") -> Path:
             colour = lines[0].get_color()
         else:
             colour = None
-        from jaxmark.scheme.statistics import empirical_roc
+        from jaxmark.scheme.roc import empirical_roc
 
         f0 = np.where(np.isfinite(d0), d0, -1.0)
         f1 = np.where(np.isfinite(cell.h1), cell.h1, -1.0)

@@ -12,7 +12,7 @@ Samples of D_L per cell, in trial order:
 
 For each H0 sample against ``h1``:
 
-* the Gaussian-fit EER (:func:`jaxmark.scheme.statistics.gaussian_eer`, in
+* the Gaussian-fit EER (:func:`jaxmark.scheme.roc.gaussian_eer`, in
   log10, so that 1e-35 or 1e-400 is a number and not 0), over the finite
   values (a detection that could place no patch, D = NaN, has no D to fit;
   the count of such failures is reported beside it);
@@ -175,7 +175,7 @@ def sample_summary(h0: np.ndarray, h0_log10_pfa: np.ndarray, h1: np.ndarray) -> 
     ``pfa_calibration``: per level alpha, the measured share of H0 with analytic
     Pfa <= alpha and the count.
     """
-    from jaxmark.scheme.statistics import empirical_roc, gaussian_eer
+    from jaxmark.scheme.roc import empirical_roc, gaussian_eer
 
     out = _moments(h0)
     f0, f1 = _finite(h0), _finite(h1)
@@ -190,7 +190,7 @@ def sample_summary(h0: np.ndarray, h0_log10_pfa: np.ndarray, h1: np.ndarray) -> 
         roc = empirical_roc(
             np.where(np.isfinite(h0), h0, FAILED_D), np.where(np.isfinite(h1), h1, FAILED_D)
         )
-        # empirical EER: min over T of max(Pfa(T), Pfr(T)) (statistics.empirical_eer)
+        # empirical EER: min over T of max(Pfa(T), Pfr(T)) (roc.empirical_eer)
         out["empirical_eer"] = float(np.min(np.maximum(np.asarray(roc.pfa), np.asarray(roc.pfr))))
     else:
         out["empirical_eer"] = None

@@ -41,9 +41,10 @@ import scipy.linalg as sla
 
 from jaxmark.mesh.geometry import vertex_areas
 from jaxmark.scheme.analysis import Analyzer
+from jaxmark.scheme.detection_ratio import detection_ratio
 from jaxmark.scheme.keys import watermark_sequence
 from jaxmark.scheme.lattice import embed_coefficients
-from jaxmark.scheme.statistics import detection_ratio, h0_v_moments
+from jaxmark.scheme.tail import h0_v_moments
 from jaxmark.spheroidal.coordinates import jacobi_to_cartesian
 from jaxmark.spheroidal.legendre import degrees_orders
 

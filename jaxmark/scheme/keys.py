@@ -44,6 +44,7 @@ __all__ = [
     "STREAM_NAMES",
     "KeyStreams",
     "derive_key",
+    "as_key",
     "key_streams",
     "watermark_sequence",
     "n_coefficients",
@@ -142,7 +143,9 @@ class KeyStreams(NamedTuple):
     __str__ = __repr__
 
 
-def _as_key(key) -> jax.Array:
+def as_key(key) -> jax.Array:
+    """``key`` as a typed JAX PRNG key: a typed key of shape (), a raw uint32[2] key, or a
+    secret (str, bytes, int), which goes through :func:`derive_key`."""
     if isinstance(key, (str, bytes, bytearray, memoryview, int, np.integer)) and not isinstance(
         key, bool
     ):
@@ -165,7 +168,7 @@ def key_streams(key) -> KeyStreams:
     ``key`` is a typed JAX key of shape (), a raw uint32[2] key (``jax.random.PRNGKey``)
     or a secret, which is passed through :func:`derive_key` first.
     """
-    key = _as_key(key)
+    key = as_key(key)
     return KeyStreams(*(jax.random.fold_in(key, i) for i in range(len(STREAM_NAMES))))
 
 

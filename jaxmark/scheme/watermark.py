@@ -24,14 +24,12 @@ import numpy as np
 
 from jaxmark.mesh.io import Mesh
 from jaxmark.scheme.analysis import Analyzer
+from jaxmark.scheme.bands import band_masks
+from jaxmark.scheme.detection_ratio import quantization_residuals
 from jaxmark.scheme.embedder import EmbedTrace, closed_loop, ratios, strengths, watermarks
 from jaxmark.scheme.keys import KeyStreams, key_streams
 from jaxmark.scheme.params import Params
-from jaxmark.scheme.statistics import (
-    band_masks,
-    quantization_residuals,
-    threshold_for_pfa_saddlepoint,
-)
+from jaxmark.scheme.tail import threshold_for_pfa_saddlepoint
 
 
 @dataclass(frozen=True)

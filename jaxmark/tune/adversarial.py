@@ -48,9 +48,9 @@ from jaxmark.mesh.io import Mesh
 from jaxmark.metrics import mrms as metro_mrms
 from jaxmark.scheme import embedder as _embedder
 from jaxmark.scheme.analysis import Analyzer
+from jaxmark.scheme.bands import band_masks
 from jaxmark.scheme.keys import KeyStreams, key_streams
 from jaxmark.scheme.params import Params
-from jaxmark.scheme.statistics import band_masks
 from jaxmark.scheme.watermark import detect
 from jaxmark.tune._progress import progress
 from jaxmark.tune.analysis import DiffAnalysis, detection_value, vertex_normals_areas

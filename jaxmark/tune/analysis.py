@@ -25,7 +25,7 @@ Callers that move the mesh far re-run the real analysis to refresh them.
 coefficients with the lattice cells held fixed: v = 1 - |z (1 - c)| / |qu c| with
 qu the lattice point of the cell the coefficient is in (eq. 55), so dv/du' =
 -sign(z) (1 - c) / |qu c| (piecewise smooth; the value equals
-:func:`jaxmark.scheme.statistics.detection_ratio` exactly).
+:func:`jaxmark.scheme.detection_ratio.detection_ratio` exactly).
 
 :func:`normal_rms` is the distortion proxy the tuner and the adversary use: the
 area-weighted RMS of the displacement along the vertex normals, over the
@@ -43,7 +43,8 @@ import numpy as np
 import scipy.sparse as sp
 
 from jaxmark.scheme import lattice as _lattice
-from jaxmark.scheme.statistics import band_masks, threshold_for_pfa_saddlepoint
+from jaxmark.scheme.bands import band_masks
+from jaxmark.scheme.tail import threshold_for_pfa_saddlepoint
 from jaxmark.spheroidal.coordinates import cartesian_to_jacobi
 from jaxmark.spheroidal.legendre import n_coefs
 from jaxmark.tune._linear import PrefactoredSolve, bcoo

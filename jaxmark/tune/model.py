@@ -14,8 +14,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxmark.scheme import lattice as _lattice
+from jaxmark.scheme.bands import band_masks
 from jaxmark.scheme.keys import watermark_mask
-from jaxmark.scheme.statistics import band_masks
 from jaxmark.spheroidal.coordinates import jacobi_to_cartesian
 from jaxmark.tune.analysis import _band_value
 

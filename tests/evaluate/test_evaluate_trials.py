@@ -21,9 +21,11 @@ from jaxmark.evaluate.trials import (
     resolve_attacks,
     wrong_key,
 )
+from jaxmark.scheme.batch_detection import batch_detection_ratio
+from jaxmark.scheme.detection_ratio import detection_ratio
 from jaxmark.scheme.embedder import h0_mean, strengths
+from jaxmark.scheme.h0_sequences import random_watermarks
 from jaxmark.scheme.keys import watermark_mask
-from jaxmark.scheme.statistics import batch_detection_ratio, detection_ratio, random_watermarks
 
 
 def test_resolve_attacks():

@@ -1,4 +1,5 @@
-"""Tests of jaxmark.scheme.statistics against numpy references (paper eqs 55-71, App. A, C)."""
+"""Tests of the detection statistics (jaxmark.scheme.statistics and the modules it re-exports)
+against numpy references (paper eqs 55-71, App. A, C)."""
 
 import math
 
@@ -12,7 +13,21 @@ import scipy.special
 import scipy.stats
 
 import jaxmark  # noqa: F401  (float64)
-from jaxmark.scheme import keys, lattice, statistics
+from jaxmark.scheme import keys, lattice, tail
+from jaxmark.scheme.bands import band_masks
+from jaxmark.scheme.batch_detection import batch_detection_ratio
+from jaxmark.scheme.detection_ratio import detection_ratio, quantization_residuals
+from jaxmark.scheme.gaussian import (
+    detection_sigma,
+    false_alarm_probability,
+    log10_false_alarm_probability,
+    threshold_for_log10_pfa,
+    threshold_for_pfa,
+)
+from jaxmark.scheme.h0_sequences import random_watermarks
+from jaxmark.scheme.normal import inverse_log_ndtr, log_ndtr
+from jaxmark.scheme.roc import empirical_eer, empirical_roc, gaussian_eer, gaussian_eer_threshold
+from jaxmark.scheme.tail import h0_v_moments, log_tail_saddlepoint, threshold_for_pfa_saddlepoint
 
 T_MIN = 0.005
 C = 0.01
@@ -95,14 +110,14 @@ def test_v_in_unit_interval_and_one_on_embedded_coefficients():
     w = random_w(rng, u.shape)
     c = rng.uniform(0.005, 0.05, N_COEF)
     # under H0 (w unrelated to u): v in (0, 1] (eq. 75)
-    _, _, v, inl = map(np.asarray, statistics.quantization_residuals(u, w, c, T_MIN))
+    _, _, v, inl = map(np.asarray, quantization_residuals(u, w, c, T_MIN))
     assert inl.sum() > 200
     assert np.all(v[inl] > 0) and np.all(v[inl] <= 1)
     assert np.all(np.isnan(v[~inl]))
     assert v[inl].min() < 0.02 and v[inl].max() > 0.98  # the whole range is visited
     # on freshly embedded coefficients: z = 0 and v = 1 exactly
     wu, moved = lattice.embed_coefficients(u, w, c, T_MIN, mask=USED)
-    qu, z, v1, inl1 = map(np.asarray, statistics.quantization_residuals(wu, w, c, T_MIN))
+    qu, z, v1, inl1 = map(np.asarray, quantization_residuals(wu, w, c, T_MIN))
     sel = inl1 & USED
     np.testing.assert_array_equal(sel, np.asarray(moved))
     np.testing.assert_array_equal(v1[sel], 1.0)
@@ -114,7 +129,7 @@ def test_d_is_one_without_attack_eq70():
     u = realistic_coeffs(rng)
     w = keys.watermark_sequence(keys.key_streams("eq70"), K, N_MAX)
     wu, _ = lattice.embed_coefficients(u, w, C, T_MIN, mask=USED)
-    st = statistics.detection_ratio(wu, w, C, T_MIN, 5, 12, pfa_model="gaussian")
+    st = detection_ratio(wu, w, C, T_MIN, 5, 12, pfa_model="gaussian")
     assert float(st.d_low) == 1.0 and float(st.d_high) == 1.0
     # the Gaussian H0 model then gives Pfa = Phi(-(1/2) / sigma)
     for lp, sig in (
@@ -124,12 +139,12 @@ def test_d_is_one_without_attack_eq70():
         np.testing.assert_allclose(lp, scipy.special.log_ndtr(-0.5 / float(sig)) / LN10, rtol=1e-12)
         assert float(lp) < -10
     # the saddlepoint model (default): D <= 1 and P(D = 1) = 0
-    sp = statistics.detection_ratio(wu, w, C, T_MIN, 5, 12)
+    sp = detection_ratio(wu, w, C, T_MIN, 5, 12)
     assert float(sp.log10_pfa_low) == -np.inf and float(sp.pfa_high) == 0.0
     assert float(sp.sigma_low) == float(st.sigma_low) and float(sp.d_low) == 1.0
     # the wrong key: D back near 1/2
     w2 = keys.watermark_sequence(keys.key_streams("another key"), K, N_MAX)
-    st2 = statistics.detection_ratio(wu, w2, C, T_MIN, 5, 12)
+    st2 = detection_ratio(wu, w2, C, T_MIN, 5, 12)
     assert abs(float(st2.d_low) - 0.5) < 0.2 and float(st2.log10_pfa_low) > -3
 
 
@@ -143,8 +158,8 @@ def test_detection_ratio_matches_reference(seed):
     if seed == 1:  # partly watermarked, partly noisy: D between 1/2 and 1
         u, _ = lattice.embed_coefficients(u, w, c, T_MIN, mask=USED)
         u = np.asarray(u) * (1 + 0.002 * rng.normal(size=u.shape))
-    st = statistics.detection_ratio(u, w, c, T_MIN, n_low, n_high, pfa_model="gaussian")
-    sp = statistics.detection_ratio(u, w, c, T_MIN, n_low, n_high)  # saddlepoint, the default
+    st = detection_ratio(u, w, c, T_MIN, n_low, n_high, pfa_model="gaussian")
+    sp = detection_ratio(u, w, c, T_MIN, n_low, n_high)  # saddlepoint, the default
     ref = ref_detection(np.asarray(u), w, c, T_MIN, n_low, n_high)
     u = np.asarray(u)
     cb = np.broadcast_to(c, u.shape)
@@ -166,7 +181,7 @@ def test_detection_ratio_matches_reference(seed):
         )
         # saddlepoint: the tail for S_F's weights and each coefficient's own c
         sel = in_lattice & USED & (DEG >= lo) & (DEG <= hi)
-        want = statistics.log_tail_saddlepoint(d, np.abs(u), sel, cb) / LN10
+        want = log_tail_saddlepoint(d, np.abs(u), sel, cb) / LN10
         np.testing.assert_allclose(getattr(sp, f"log10_pfa_{band}"), want, rtol=1e-9)
         assert float(getattr(sp, f"log10_pfa_{band}")) < 0
         assert 0 < d <= 1  # eq. 63
@@ -180,17 +195,17 @@ def test_s_f_uses_the_lattice_condition_not_the_unscaled_magnitude():
     u[0, 1] = T_MIN * 1.001  # (n, m) = (1, -1)
     w = np.zeros((1, 4))
     w[0, 1] = 1.0  # s = 1 - c < 1
-    st = statistics.detection_ratio(u, w, 0.01, T_MIN, 1, 1)
+    st = detection_ratio(u, w, 0.01, T_MIN, 1, 1)
     assert int(st.n_low_used) == 0
     w[0, 1] = -1.0
-    st = statistics.detection_ratio(u, w, 0.01, T_MIN, 1, 1)
+    st = detection_ratio(u, w, 0.01, T_MIN, 1, 1)
     assert int(st.n_low_used) == 1
 
 
 def test_empty_band_convention():
     u = np.full((K, N_COEF), 1e-4)  # all below t_min
     w = random_w(np.random.default_rng(3), u.shape)
-    st = statistics.detection_ratio(u, w, C, T_MIN, 5, 12)
+    st = detection_ratio(u, w, C, T_MIN, 5, 12)
     assert np.isnan(float(st.d_low)) and np.isnan(float(st.d_high))
     assert float(st.pfa_low) == 1.0 and float(st.log10_pfa_high) == 0.0
     assert int(st.n_low_used) == 0 and int(st.n_high_used) == 0
@@ -200,13 +215,13 @@ def test_empty_band_convention():
 def test_detection_input_validation():
     u = np.zeros((K, N_COEF))
     with pytest.raises(ValueError):
-        statistics.detection_ratio(u, u, C, T_MIN, 0, 12)
+        detection_ratio(u, u, C, T_MIN, 0, 12)
     with pytest.raises(ValueError):
-        statistics.detection_ratio(u, u, C, T_MIN, 5, 13)
+        detection_ratio(u, u, C, T_MIN, 5, 13)
     with pytest.raises(ValueError):
-        statistics.detection_ratio(u[:, :-1], u[:, :-1], C, T_MIN, 5, 12)
+        detection_ratio(u[:, :-1], u[:, :-1], C, T_MIN, 5, 12)
     with pytest.raises(ValueError, match="pfa_model"):
-        statistics.detection_ratio(u, u, C, T_MIN, 5, 12, pfa_model="clt")
+        detection_ratio(u, u, C, T_MIN, 5, 12, pfa_model="clt")
 
 
 # ---------------------------------------------------------------------------
@@ -221,9 +236,7 @@ def h0_sample():
     u = realistic_coeffs(rng)
     w = np.where(USED, rng.uniform(-1, 1, (20_000, K, N_COEF)), 0.0)
     det = jax.jit(
-        jax.vmap(
-            lambda ww: statistics.detection_ratio(u, ww, C, T_MIN, 5, 12, pfa_model="gaussian")
-        )
+        jax.vmap(lambda ww: detection_ratio(u, ww, C, T_MIN, 5, 12, pfa_model="gaussian"))
     )
     return u, det(w)
 
@@ -231,7 +244,7 @@ def h0_sample():
 def test_h0_mean_and_std_of_d(h0_sample):
     u, st = h0_sample
     n = st.d_low.shape[0]
-    mean_v, var_v = map(float, statistics.h0_v_moments(C))
+    mean_v, var_v = map(float, h0_v_moments(C))
     for band in ("low", "high"):
         d = np.asarray(getattr(st, f"d_{band}"))
         sigma = np.asarray(getattr(st, f"sigma_{band}"))
@@ -253,12 +266,12 @@ def test_h0_rate_above_threshold():
     rng = np.random.default_rng(5)
     u = realistic_coeffs(rng)
     B = 400_000
-    rw = statistics.random_watermarks(jax.random.key(11), B, K, N_MAX)
-    dl, dh = map(np.asarray, statistics.batch_detection_ratio(u, rw, C, T_MIN, 5, 12))
-    st = statistics.detection_ratio(u, rw.materialize(0, 1)[0], C, T_MIN, 5, 12)
+    rw = random_watermarks(jax.random.key(11), B, K, N_MAX)
+    dl, dh = map(np.asarray, batch_detection_ratio(u, rw, C, T_MIN, 5, 12))
+    st = detection_ratio(u, rw.materialize(0, 1)[0], C, T_MIN, 5, 12)
     for d, sigma in ((dl, st.sigma_low), (dh, st.sigma_high)):
         for pfa in (1e-2, 1e-3):
-            thr = float(statistics.threshold_for_pfa(pfa, sigma))
+            thr = float(threshold_for_pfa(pfa, sigma))
             rate = np.mean(d >= thr)
             assert pfa / 2 < rate < 2 * pfa, (pfa, rate)
 
@@ -273,17 +286,17 @@ def test_pfa_matches_scipy_where_representable_and_stays_exact_in_the_tail():
     z = np.linspace(-5, 37, 400)  # ndtr(-37) ~ 6e-300
     d = 0.5 + z * sigma
     want = scipy.special.ndtr(-z)
-    np.testing.assert_allclose(statistics.false_alarm_probability(d, sigma), want, rtol=1e-12)
+    np.testing.assert_allclose(false_alarm_probability(d, sigma), want, rtol=1e-12)
     np.testing.assert_allclose(
-        statistics.log10_false_alarm_probability(d, sigma), np.log10(want), rtol=1e-13, atol=1e-15
+        log10_false_alarm_probability(d, sigma), np.log10(want), rtol=1e-13, atol=1e-15
     )
     zt = np.array([40.0, 100.0, 1e3, 1e5])
-    lt = np.asarray(statistics.log10_false_alarm_probability(0.5 + zt * sigma, sigma))
+    lt = np.asarray(log10_false_alarm_probability(0.5 + zt * sigma, sigma))
     assert np.all(np.isfinite(lt))
     np.testing.assert_allclose(lt, scipy.special.log_ndtr(-zt) / LN10, rtol=1e-13)
     # jaxmark's log_ndtr against scipy over the whole tail, joins included
     x = -np.concatenate([np.linspace(0, 60, 6001), np.geomspace(60, 1e150, 300)])
-    np.testing.assert_allclose(statistics.log_ndtr(x), scipy.special.log_ndtr(x), rtol=2e-15)
+    np.testing.assert_allclose(log_ndtr(x), scipy.special.log_ndtr(x), rtol=2e-15)
     asym = (-(zt**2) / 2 - np.log(zt) - 0.5 * np.log(2 * np.pi)) / LN10  # Mills ratio
     np.testing.assert_allclose(lt[1:], asym[1:], rtol=1e-4)
     assert lt[-1] < -2e9
@@ -292,21 +305,19 @@ def test_pfa_matches_scipy_where_representable_and_stays_exact_in_the_tail():
 def test_threshold_for_pfa_round_trip():
     sigma = np.array([0.02, 0.05])
     for pfa in (0.3, 1e-2, 1e-3, 1e-10, 1e-100, 1e-300):
-        t = np.asarray(statistics.threshold_for_pfa(pfa, sigma))
+        t = np.asarray(threshold_for_pfa(pfa, sigma))
         np.testing.assert_allclose(t, 0.5 - sigma * scipy.special.ndtri(pfa), rtol=1e-13)
         np.testing.assert_allclose(
-            statistics.log10_false_alarm_probability(t, sigma), math.log10(pfa), rtol=1e-9
+            log10_false_alarm_probability(t, sigma), math.log10(pfa), rtol=1e-9
         )
     for lp in (-0.5, -2.0, -50.0, -299.0, -301.0, -400.0, -5000.0, -1e6):
-        t = np.asarray(statistics.threshold_for_log10_pfa(lp, sigma))
+        t = np.asarray(threshold_for_log10_pfa(lp, sigma))
         assert np.all(np.isfinite(t)) and np.all(t >= 0.5)
-        np.testing.assert_allclose(
-            statistics.log10_false_alarm_probability(t, sigma), lp, rtol=1e-11
-        )
+        np.testing.assert_allclose(log10_false_alarm_probability(t, sigma), lp, rtol=1e-11)
     # both routes agree where both work
     np.testing.assert_allclose(
-        statistics.threshold_for_log10_pfa(-3.0, 0.03),
-        statistics.threshold_for_pfa(1e-3, 0.03),
+        threshold_for_log10_pfa(-3.0, 0.03),
+        threshold_for_pfa(1e-3, 0.03),
         rtol=1e-13,
     )
 
@@ -323,10 +334,10 @@ def test_gaussian_eer_equal_variances_closed_form():
     d0 = _sample_with(0.5, sd, 1000, rng)
     for target_log10 in (-2.0, -35.0, -200.0, -400.0):
         # choose mu1 so that Phi(-(mu1 - mu0) / (2 sd)) = 10^target
-        x = float(statistics._inverse_log_ndtr(target_log10 * LN10))
+        x = float(inverse_log_ndtr(target_log10 * LN10))
         mu1 = 0.5 - 2 * sd * x
         d1 = _sample_with(mu1, sd, 500, rng)
-        res = statistics.gaussian_eer(d0, d1)
+        res = gaussian_eer(d0, d1)
         want = scipy.special.log_ndtr(-(d1.mean() - d0.mean()) / (2 * sd)) / LN10
         np.testing.assert_allclose(res.log10_eer, want, rtol=1e-10)
         np.testing.assert_allclose(res.log10_eer, target_log10, rtol=1e-9)
@@ -339,8 +350,8 @@ def test_gaussian_eer_unequal_variances_solves_pfa_equal_pfr():
     rng = np.random.default_rng(9)
     d0 = _sample_with(0.5, 0.02, 800, rng)
     d1 = _sample_with(0.95, 0.06, 300, rng)
-    res = statistics.gaussian_eer(d0, d1)
-    t = float(statistics.gaussian_eer_threshold(d0, d1))
+    res = gaussian_eer(d0, d1)
+    t = float(gaussian_eer_threshold(d0, d1))
 
     def log_gap(tt):
         lpfa = scipy.special.log_ndtr(-(tt - 0.5) / 0.02)
@@ -353,27 +364,27 @@ def test_gaussian_eer_unequal_variances_solves_pfa_equal_pfr():
         res.log10_eer, scipy.special.log_ndtr(-(t_root - 0.5) / 0.02) / LN10, rtol=1e-9
     )
     # degenerate H1 (no attack: every D = 1)
-    res1 = statistics.gaussian_eer(d0, np.ones(10))
+    res1 = gaussian_eer(d0, np.ones(10))
     want1 = scipy.special.log_ndtr(-(1 - d0.mean()) / d0.std(ddof=1)) / LN10
     np.testing.assert_allclose(res1.log10_eer, want1, rtol=1e-12)
-    assert float(statistics.gaussian_eer(np.ones(4), np.ones(2)).eer) == 0.5
-    assert float(statistics.gaussian_eer(np.ones(4), np.full(2, 0.5)).eer) == 1.0
+    assert float(gaussian_eer(np.ones(4), np.ones(2)).eer) == 0.5
+    assert float(gaussian_eer(np.ones(4), np.full(2, 0.5)).eer) == 1.0
     with pytest.raises(ValueError):
-        statistics.gaussian_eer(d0, [1.0])
+        gaussian_eer(d0, [1.0])
 
 
 def test_empirical_roc_against_brute_force():
     rng = np.random.default_rng(12)
     d0 = rng.normal(0.5, 0.05, 300)
     d1 = np.concatenate([rng.normal(0.7, 0.1, 199), [d0[3]]])  # a tie across samples
-    roc = statistics.empirical_roc(d0, d1)
+    roc = empirical_roc(d0, d1)
     thr, pfa, pfr = map(np.asarray, roc)
     assert thr.shape == (502,) and thr[0] == -np.inf and thr[-1] == np.inf
     assert np.all(np.diff(thr) >= 0)
     np.testing.assert_allclose(pfa, [(d0 >= t).mean() for t in thr], rtol=1e-15, atol=0)
     np.testing.assert_allclose(pfr, [(d1 < t).mean() for t in thr], rtol=1e-15, atol=0)
     assert pfa[0] == 1 and pfr[0] == 0 and pfa[-1] == 0 and pfr[-1] == 1
-    eer = float(statistics.empirical_eer(roc))
+    eer = float(empirical_eer(roc))
     brute = min(max((d0 >= t).mean(), (d1 < t).mean()) for t in thr)
     np.testing.assert_allclose(eer, brute, rtol=1e-15)
     assert 0.01 < eer < 0.3
@@ -389,18 +400,16 @@ def test_batch_equals_loop_over_detection_ratio(block_size):
     rng = np.random.default_rng(20)
     u = realistic_coeffs(rng)
     c = rng.uniform(0.005, 0.03, N_COEF)
-    rw = statistics.random_watermarks(jax.random.key(3), 13, K, N_MAX)
+    rw = random_watermarks(jax.random.key(3), 13, K, N_MAX)
     W = np.asarray(rw.materialize())
     # make a few sequences the embedded one: D = 1 there
     u_marked, _ = lattice.embed_coefficients(u, W[5], c, T_MIN, mask=USED)
     for coeffs in (u, np.asarray(u_marked)):
-        loop = [statistics.detection_ratio(coeffs, W[b], c, T_MIN, 5, 12) for b in range(13)]
+        loop = [detection_ratio(coeffs, W[b], c, T_MIN, 5, 12) for b in range(13)]
         want_l = np.array([float(s.d_low) for s in loop])
         want_h = np.array([float(s.d_high) for s in loop])
         for wb in (rw, W):
-            dl, dh = statistics.batch_detection_ratio(
-                coeffs, wb, c, T_MIN, 5, 12, block_size=block_size
-            )
+            dl, dh = batch_detection_ratio(coeffs, wb, c, T_MIN, 5, 12, block_size=block_size)
             assert dl.shape == (13,) and dh.shape == (13,)
             np.testing.assert_allclose(dl, want_l, rtol=0, atol=1e-13)
             np.testing.assert_allclose(dh, want_h, rtol=0, atol=1e-13)
@@ -409,18 +418,18 @@ def test_batch_equals_loop_over_detection_ratio(block_size):
 
 def test_batch_empty_band_and_validation():
     u = np.full((2, 25), 1e-4)
-    rw = statistics.random_watermarks(jax.random.key(0), 5, 2, 4)
-    dl, dh = statistics.batch_detection_ratio(u, rw, C, T_MIN, 2, 4)
+    rw = random_watermarks(jax.random.key(0), 5, 2, 4)
+    dl, dh = batch_detection_ratio(u, rw, C, T_MIN, 2, 4)
     assert np.all(np.isnan(dl)) and np.all(np.isnan(dh))
     with pytest.raises(ValueError):
-        statistics.batch_detection_ratio(np.zeros((3, 25)), rw, C, T_MIN, 2, 4)
+        batch_detection_ratio(np.zeros((3, 25)), rw, C, T_MIN, 2, 4)
     with pytest.raises(ValueError):
-        statistics.batch_detection_ratio(u, np.zeros((5, 2, 16)), C, T_MIN, 2, 4)
+        batch_detection_ratio(u, np.zeros((5, 2, 16)), C, T_MIN, 2, 4)
 
 
 def test_random_watermarks_layout_and_consistency():
     key = jax.random.key(123)
-    rw = statistics.random_watermarks(key, 50, K, N_MAX)
+    rw = random_watermarks(key, 50, K, N_MAX)
     assert rw.shape == (50, K, N_COEF) and len(rw) == 50
     assert "seed=<hidden>" in repr(rw)
     W = np.asarray(rw.materialize())
@@ -428,20 +437,16 @@ def test_random_watermarks_layout_and_consistency():
     assert np.all(W[:, :, ~USED] == 0)
     assert np.all((W[:, :, USED] >= -1) & (W[:, :, USED] < 1))
     # entries depend on (seed, b, i, p) only
-    np.testing.assert_array_equal(
-        statistics.random_watermarks(key, 7, K, N_MAX).materialize(), W[:7]
-    )
+    np.testing.assert_array_equal(random_watermarks(key, 7, K, N_MAX).materialize(), W[:7])
     np.testing.assert_array_equal(rw.materialize(20, 30), W[20:30])
-    small = np.asarray(statistics.random_watermarks(key, 50, 2, 4).materialize())
+    small = np.asarray(random_watermarks(key, 50, 2, 4).materialize())
     np.testing.assert_array_equal(small, W[:, :2, :25] * keys.watermark_mask(4))
-    other = np.asarray(
-        statistics.random_watermarks(jax.random.key(124), 50, K, N_MAX).materialize()
-    )
+    other = np.asarray(random_watermarks(jax.random.key(124), 50, K, N_MAX).materialize())
     assert np.mean(other[:, :, USED] == W[:, :, USED]) == 0
 
 
 def test_random_watermarks_are_uniform_and_uncorrelated():
-    rw = statistics.random_watermarks(jax.random.key(5), 4000, K, N_MAX)
+    rw = random_watermarks(jax.random.key(5), 4000, K, N_MAX)
     W = np.asarray(rw.materialize())[:, :, USED]  # (B, K, 90)
     flat = W.reshape(-1)
     assert scipy.stats.kstest(flat, "uniform", args=(-1, 2)).pvalue > 1e-3
@@ -459,14 +464,14 @@ def test_random_watermarks_are_uniform_and_uncorrelated():
 
 def test_random_watermarks_validation():
     with pytest.raises(ValueError):
-        statistics.random_watermarks(jax.random.key(0), 0, K, N_MAX)
+        random_watermarks(jax.random.key(0), 0, K, N_MAX)
     with pytest.raises(ValueError):
-        statistics.random_watermarks(jax.random.key(0), 10, K, 300)
+        random_watermarks(jax.random.key(0), 10, K, 300)
     with pytest.raises(TypeError):
-        statistics.random_watermarks(jax.random.key(0), 10.0, K, N_MAX)
+        random_watermarks(jax.random.key(0), 10.0, K, N_MAX)
     # a secret is accepted like in key_streams
-    a = statistics.random_watermarks("secret", 3, 1, 2).materialize()
-    b = statistics.random_watermarks(keys.derive_key("secret"), 3, 1, 2).materialize()
+    a = random_watermarks("secret", 3, 1, 2).materialize()
+    b = random_watermarks(keys.derive_key("secret"), 3, 1, 2).materialize()
     np.testing.assert_array_equal(a, b)
 
 
@@ -474,9 +479,9 @@ def test_jittable_and_vmappable():
     rng = np.random.default_rng(30)
     u = realistic_coeffs(rng)
     w = random_w(rng, (3, K, N_COEF))
-    f = jax.jit(jax.vmap(lambda ww: statistics.detection_ratio(u, ww, C, T_MIN, 5, 12).d_low))
+    f = jax.jit(jax.vmap(lambda ww: detection_ratio(u, ww, C, T_MIN, 5, 12).d_low))
     got = np.asarray(f(w))
-    want = [float(statistics.detection_ratio(u, w[b], C, T_MIN, 5, 12).d_low) for b in range(3)]
+    want = [float(detection_ratio(u, w[b], C, T_MIN, 5, 12).d_low) for b in range(3)]
     np.testing.assert_allclose(got, want, rtol=1e-14)
     assert jnp.asarray(got).dtype == jnp.float64
 
@@ -662,12 +667,12 @@ def _pad(w, c, mask):
 
 
 def sp_tail(d, w, c=C, mask=None):
-    """statistics.log_tail_saddlepoint with the weights padded (masked) to N_PAD and d to D_PAD."""
+    """log_tail_saddlepoint with the weights padded (masked) to N_PAD and d to D_PAD."""
     d = np.atleast_1d(np.asarray(d, float))
     assert d.ndim == 1 and d.size <= D_PAD
     dp = np.full(D_PAD, 0.5)
     dp[: d.size] = d
-    return np.asarray(statistics.log_tail_saddlepoint(dp, *_pad(w, c, mask)))[: d.size]
+    return np.asarray(log_tail_saddlepoint(dp, *_pad(w, c, mask)))[: d.size]
 
 
 def sp_threshold(p, w, c=C, mask=None):
@@ -675,7 +680,7 @@ def sp_threshold(p, w, c=C, mask=None):
     assert p.size <= 16
     pp = np.full(16, 0.5)
     pp[: p.size] = p
-    return np.asarray(statistics.threshold_for_pfa_saddlepoint(pp, *_pad(w, c, mask)))[: p.size]
+    return np.asarray(threshold_for_pfa_saddlepoint(pp, *_pad(w, c, mask)))[: p.size]
 
 
 # ---------------------------------------------------------------------------
@@ -686,13 +691,13 @@ def sp_threshold(p, w, c=C, mask=None):
 def test_v_model_moments_cgf_and_quantizer():
     # the constants of the model against h0_v_moments
     for c in (0.001, 0.01, 0.2, 0.7):
-        a, b, l1a, m, coef = statistics._v_constants(c)
-        mean_v, var_v = map(float, statistics.h0_v_moments(c))
+        a, b, l1a, m, coef = tail._v_constants(c)
+        mean_v, var_v = map(float, h0_v_moments(c))
         np.testing.assert_allclose([float(m), 2 * float(coef[0])], [mean_v, var_v], rtol=1e-14)
         # K(s) of the pieces against quadrature of the density
         for s in (-300.0, -40.0, -2.5, -2.0, -1e-3, 0.0, 1e-7, 0.7, 2.0, 2.5, 30.0, 900.0):
             ref, kc, dk, k2 = (
-                float(x) for x in statistics._cgf_terms(jnp.float64(s), a, b, l1a, m, coef)
+                float(x) for x in tail._cgf_terms(jnp.float64(s), a, b, l1a, m, coef)
             )
             m0, m1, m2 = quad_moments(s, c)
             np.testing.assert_allclose(
@@ -703,10 +708,10 @@ def test_v_model_moments_cgf_and_quantizer():
     # the model against the quantizer: x = |u'|(1 - c w), w uniform, u' log-uniform
     rng = np.random.default_rng(4)
     u = 10 ** rng.uniform(-2, 0, 200_000)
-    _, _, v, ok = statistics.quantization_residuals(u, rng.uniform(-1, 1, u.size), C, 1e-3)
+    _, _, v, ok = quantization_residuals(u, rng.uniform(-1, 1, u.size), C, 1e-3)
     v = np.asarray(v)[np.asarray(ok)]
     _, b, lo_dens, hi_dens = v_model(C)
-    mean_v, var_v = map(float, statistics.h0_v_moments(C))
+    mean_v, var_v = map(float, h0_v_moments(C))
     se = math.sqrt(var_v / v.size)
     assert abs(v.mean() - mean_v) < 4 * se and abs(v.var() / var_v - 1) < 0.01
     h, edges = np.histogram(v, bins=[0, b, 0.25, 0.5, 0.75, 1.0])
@@ -748,8 +753,8 @@ def test_saddlepoint_against_brute_force_monte_carlo(n):
     thr = sp_threshold(LEVELS, w)
     np.testing.assert_allclose(sp_tail(thr, w), np.log(LEVELS), rtol=1e-9)
     plain, mc, se = brute_force_tail(np.random.default_rng(100 + n), w, thr, C, 2_000_000)
-    mean_v, var_v = map(float, statistics.h0_v_moments(C))
-    sigma = float(statistics.detection_sigma(w, None, C))
+    mean_v, var_v = map(float, h0_v_moments(C))
+    sigma = float(detection_sigma(w, None, C))
     np.testing.assert_allclose(sigma, math.sqrt(var_v * (w**2).sum()) / w.sum(), rtol=1e-13)
     gauss = scipy.special.ndtr(-(thr - mean_v) / sigma)
     report = [f"{p:.0e}: sp {p:.4e} mc {m:.4e} (plain {q:.4e}, se {e:.4f}) gauss {g:.3e}"
@@ -787,8 +792,8 @@ def test_saddlepoint_far_tail_exact_in_log_space():
     np.testing.assert_allclose(got, want, rtol=0, atol=2e-3)  # at 1e-340 .. 1e-640
     # d = 0.999 with these weights: finite, hundreds of decades below the Gaussian
     lp = float(sp_tail(0.999, w)[0])
-    sigma = float(statistics.detection_sigma(w, None, C))
-    gauss = scipy.special.log_ndtr(-(0.999 - float(statistics.h0_v_moments(C)[0])) / sigma)
+    sigma = float(detection_sigma(w, None, C))
+    gauss = scipy.special.log_ndtr(-(0.999 - float(h0_v_moments(C)[0])) / sigma)
     assert np.isfinite(lp) and lp < gauss - 100 * LN10
     # down to the last float below 1, and the limits
     lp = sp_tail([1 - 2.0**-53, 1.0, 1.5, 0.0, -1.0, np.nan], w)
@@ -800,9 +805,9 @@ def test_saddlepoint_far_tail_exact_in_log_space():
 def test_saddlepoint_equal_weights_agree_with_gaussian_in_the_bulk():
     n = 1000
     z = np.linspace(-3, 3, 25)
-    mean_v, var_v = map(float, statistics.h0_v_moments(C))
+    mean_v, var_v = map(float, h0_v_moments(C))
     sd = math.sqrt(var_v / n)
-    p = np.exp(np.asarray(statistics.log_tail_saddlepoint(mean_v + z * sd, np.ones(n), None, C)))
+    p = np.exp(np.asarray(log_tail_saddlepoint(mean_v + z * sd, np.ones(n), None, C)))
     g = scipy.special.ndtr(-z)
     assert np.abs(p - g).max() < 5e-5  # kurtosis -1.2/n: measured 2.6e-5
     assert np.abs(p / g - 1)[np.abs(z) <= 2].max() < 0.005
@@ -811,7 +816,7 @@ def test_saddlepoint_equal_weights_agree_with_gaussian_in_the_bulk():
 def test_saddlepoint_monotone_continuous_and_conventions():
     w = log_uniform_weights(60, seed=2)
     c = np.random.default_rng(2).uniform(0.002, 0.3, w.size)  # per entry
-    mod = statistics._sp_model(w, None, c)
+    mod = tail._sp_model(w, None, c)
     mu, sd = float(mod.mean), math.sqrt(float(mod.var))
     d = np.sort(np.concatenate([
         np.logspace(-12, -1, 40), np.linspace(0.001, 0.999, 999), 1 - np.logspace(-15, -3, 40),
@@ -833,7 +838,7 @@ def test_saddlepoint_monotone_continuous_and_conventions():
     none = np.zeros(w.size, bool)
     assert sp_tail(0.7, w, c, none)[0] == 0.0 and np.isnan(sp_threshold(1e-3, w, c, none)[0])
     # unpadded, scalar c, under jit and vmap over weight sets
-    f = jax.jit(jax.vmap(statistics.log_tail_saddlepoint, in_axes=(None, 0, None, None)))
+    f = jax.jit(jax.vmap(log_tail_saddlepoint, in_axes=(None, 0, None, None)))
     ws = np.stack([w, w[::-1] * 2.0, np.ones(w.size)])
     got = np.asarray(f(0.7, ws, None, C))
     np.testing.assert_allclose(got[[0, 2]], [sp_tail(0.7, x)[0] for x in ws[[0, 2]]], rtol=1e-12)
@@ -854,14 +859,14 @@ def test_threshold_for_pfa_saddlepoint_inverts_the_tail():
     p = sp_threshold([1e-3, -3.0], w)
     assert p[0] == pytest.approx(p[1], abs=1e-14)
     wp, mp, cp = _pad(w, C, None)
-    f = statistics.threshold_for_pfa_saddlepoint
+    f = threshold_for_pfa_saddlepoint
     np.testing.assert_allclose(f(np.full(16, -3.0), wp, mp, cp, log10=True), p[1], atol=1e-14)
     np.testing.assert_allclose(f(np.full(16, 1e-3), wp, mp, cp, log10=False), p[0], atol=1e-14)
     # Pfa 1: threshold 0; beyond the last float below 1: 1 (only D = 1 passes, Pfa 0)
     assert sp_threshold(1.0, w)[0] == 0.0 and sp_threshold(-1e4, w)[0] == 1.0
     # below the Gaussian threshold for the same Pfa (the lighter tail)
-    sigma = float(statistics.detection_sigma(w, None, C))
-    g = float(statistics.threshold_for_pfa(1e-9, sigma, float(statistics.h0_v_moments(C)[0])))
+    sigma = float(detection_sigma(w, None, C))
+    g = float(threshold_for_pfa(1e-9, sigma, float(h0_v_moments(C)[0])))
     assert sp_threshold(1e-9, w)[0] < g - 0.01
 
 
@@ -872,12 +877,21 @@ def test_saddlepoint_rate_with_the_real_quantizer():
     rng = np.random.default_rng(42)
     mag = T_MIN / (1 - C) * 10 ** rng.uniform(0.01, 3, (K, N_COEF))
     u = np.where(USED, mag * rng.choice([-1.0, 1.0], mag.shape), 0.0)
-    rw = statistics.random_watermarks(jax.random.key(3), 200_000, K, N_MAX)
-    d_low, _ = statistics.batch_detection_ratio(u, rw, C, T_MIN, 5, 12)
+    rw = random_watermarks(jax.random.key(3), 200_000, K, N_MAX)
+    d_low, _ = batch_detection_ratio(u, rw, C, T_MIN, 5, 12)
     d_low = np.asarray(d_low)
-    low, _ = statistics.band_masks(N_MAX, 5, 12)
+    low, _ = band_masks(N_MAX, 5, 12)
     a = np.abs(u)[:, low].ravel()
     assert a.size <= N_PAD
     thr = sp_threshold([1e-2, 1e-3], a)
     rate = np.array([(d_low >= t).mean() for t in thr])
     assert abs(rate[0] / 1e-2 - 1) < 0.10 and abs(rate[1] / 1e-3 - 1) < 0.30, rate
+
+
+def test_statistics_facade_re_exports_the_modules():
+    from jaxmark.scheme import statistics
+
+    assert statistics.detection_ratio is detection_ratio
+    assert statistics.batch_detection_ratio is batch_detection_ratio
+    assert statistics.threshold_for_pfa_saddlepoint is threshold_for_pfa_saddlepoint
+    assert all(hasattr(statistics, name) for name in statistics.__all__)
