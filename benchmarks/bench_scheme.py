@@ -34,7 +34,8 @@ import jaxmark
 from jaxmark import Params, detect, embed, load_mesh
 from jaxmark.attacks import random_similarity
 from jaxmark.mesh.geodesics import HeatGeodesics
-from jaxmark.mesh.io import Mesh, save_mesh
+from jaxmark.mesh.mesh_type import Mesh
+from jaxmark.mesh.writers import save_mesh
 from jaxmark.metrics import mrms
 from jaxmark.scheme.analysis import Analyzer
 from jaxmark.scheme.embedder import h0_mean, strengths

@@ -231,7 +231,7 @@ def run_table3(
     from jaxmark import Params
     from jaxmark.evaluate import EvalConfig, Settings, resolve_attacks, run_evaluation
     from jaxmark.evaluate.files import file_sha256
-    from jaxmark.mesh.io import load_mesh
+    from jaxmark.mesh.loaders import load_mesh
 
     t_start = time.perf_counter()
     out = Path(out)

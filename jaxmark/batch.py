@@ -27,7 +27,8 @@ import os
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 
-from jaxmark.mesh.io import FORMATS, load_mesh
+from jaxmark.mesh.formats import FORMATS
+from jaxmark.mesh.loaders import load_mesh
 from jaxmark.scheme.keys import KeyStreams, key_streams
 from jaxmark.scheme.params import Params
 from jaxmark.scheme.watermark import detect

@@ -41,7 +41,7 @@ from jaxmark.baselines.cho2007 import (
     default_payload,
 )
 from jaxmark.baselines.strength import StrengthSearch, find_strength
-from jaxmark.mesh.io import Mesh
+from jaxmark.mesh.mesh_type import Mesh
 
 __all__ = [
     "METHODS",

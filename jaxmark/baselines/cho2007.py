@@ -104,7 +104,7 @@ from jaxmark.baselines.cho_params import (
     cho_key,
     default_payload,
 )
-from jaxmark.mesh.io import Mesh
+from jaxmark.mesh.mesh_type import Mesh
 
 __all__ = [
     "CENTRES",

@@ -24,7 +24,8 @@ import warnings
 import numpy as np
 
 from jaxmark.baselines import ChoParams, ChoWarning, cho2007, cho_key
-from jaxmark.mesh.io import Mesh, load_mesh
+from jaxmark.mesh.loaders import load_mesh
+from jaxmark.mesh.mesh_type import Mesh
 from jaxmark.metrics import mrms
 
 #: The report's label of each Table III preset (:data:`jaxmark.attacks.TABLE3_ATTACKS`).

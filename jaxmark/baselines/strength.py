@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from jaxmark.mesh.io import Mesh
+from jaxmark.mesh.mesh_type import Mesh
 from jaxmark.metrics import mrms
 
 __all__ = ["StrengthSearch", "find_strength"]

@@ -45,7 +45,7 @@ def file_sha256(path: Path) -> str:
 
 
 def load_meshes(paths: Sequence[str]):
-    from jaxmark.mesh.io import load_mesh
+    from jaxmark.mesh.loaders import load_mesh
 
     out = {}
     for p in paths:

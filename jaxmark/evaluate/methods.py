@@ -44,7 +44,7 @@ from jaxmark.baselines import (
 )
 from jaxmark.evaluate.seeds import raw_key
 from jaxmark.evaluate.store import DEFAULT_METHOD
-from jaxmark.mesh.io import Mesh
+from jaxmark.mesh.mesh_type import Mesh
 from jaxmark.scheme import watermark as scheme
 from jaxmark.scheme.analysis import Analyzer, PatchError
 from jaxmark.scheme.batch_detection import batch_detection_ratio

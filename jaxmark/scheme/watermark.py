@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from jaxmark.mesh.io import Mesh
+from jaxmark.mesh.mesh_type import Mesh
 from jaxmark.scheme.analysis import Analyzer
 from jaxmark.scheme.bands import band_masks
 from jaxmark.scheme.detection_ratio import quantization_residuals

@@ -44,7 +44,7 @@ import numpy as np
 import optax
 
 from jaxmark.attacks import ATTACKS
-from jaxmark.mesh.io import Mesh
+from jaxmark.mesh.mesh_type import Mesh
 from jaxmark.metrics import mrms as metro_mrms
 from jaxmark.scheme import embedder as _embedder
 from jaxmark.scheme.analysis import Analyzer

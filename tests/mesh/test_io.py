@@ -1,4 +1,5 @@
-"""Tests for jaxmark.mesh.io: the Mesh container, load_mesh and save_mesh.
+"""Tests for jaxmark.mesh.io (and the modules it re-exports): the Mesh container, load_mesh and
+save_mesh.
 
 Every test mesh is built here (trimesh.creation or hand-written text); only
 test_reference_meshes reads ../shared/meshes/ and it skips where that folder is absent.
@@ -16,16 +17,12 @@ import numpy as np
 import pytest
 import trimesh
 
-from jaxmark.mesh import io as mio
-from jaxmark.mesh.io import (
-    FORMATS,
-    Mesh,
-    MeshAttributes,
-    MeshError,
-    MeshIOWarning,
-    load_mesh,
-    save_mesh,
-)
+from jaxmark.mesh import atomic, writers
+from jaxmark.mesh.errors import MeshError, MeshIOWarning
+from jaxmark.mesh.formats import FORMATS
+from jaxmark.mesh.loaders import load_mesh
+from jaxmark.mesh.mesh_type import Mesh, MeshAttributes
+from jaxmark.mesh.writers import save_mesh
 
 SHARED_MESHES = Path(__file__).resolve().parents[2] / ".." / "shared" / "meshes"
 
@@ -515,7 +512,7 @@ def test_failure_mid_write_leaves_no_file(tmp_path, monkeypatch, overwrite):
     def broken_fsync(fd):
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(mio.os, "fsync", broken_fsync)
+    monkeypatch.setattr(os, "fsync", broken_fsync)
     with pytest.raises(OSError, match="No space left"):
         save_mesh(scrambled_sphere(), path, overwrite=overwrite)
     monkeypatch.undo()
@@ -529,14 +526,14 @@ def test_failure_mid_write_leaves_no_file(tmp_path, monkeypatch, overwrite):
 def test_failure_while_writing_the_obj_removes_its_new_companions(tmp_path, monkeypatch):
     material = trimesh.visual.material.SimpleMaterial(diffuse=[1, 2, 3, 255], name="m")
     mesh = decorated(scrambled_sphere(), alpha=False, material=material)
-    real = mio._atomic_write
+    real = atomic.atomic_write
 
     def fail_on_obj(target, data, overwrite):
         if target.suffix == ".obj":
             raise OSError("disk on fire")
         real(target, data, overwrite)
 
-    monkeypatch.setattr(mio, "_atomic_write", fail_on_obj)
+    monkeypatch.setattr(writers, "atomic_write", fail_on_obj)
     with pytest.raises(OSError, match="disk on fire"):
         save_mesh(mesh, tmp_path / "a.obj")
     assert list(tmp_path.iterdir()) == []
@@ -599,3 +596,10 @@ def test_reference_meshes(tmp_path):
         again = load_mesh(tmp_path / f"bunny.{ext}")
         assert np.array_equal(again.vertices, bunny.vertices)
         assert np.array_equal(again.faces, bunny.faces)
+
+
+def test_io_facade_re_exports_the_modules():
+    from jaxmark.mesh import io
+
+    assert io.Mesh is Mesh and io.load_mesh is load_mesh and io.save_mesh is save_mesh
+    assert all(hasattr(io, name) for name in io.__all__)
