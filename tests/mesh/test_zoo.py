@@ -22,6 +22,7 @@ from scipy.spatial import ConvexHull, cKDTree
 
 from jaxmark.mesh import zoo
 from jaxmark.mesh.zoo import TOPOLOGY, ZOO, zoo_mesh
+from jaxmark.mesh.zoo.genus2 import genus2_function
 
 # name -> (genus, boundary loops, components, default vertex-count range)
 EXPECTED = {
@@ -405,7 +406,7 @@ def test_components_have_one_clearly_largest():
 
 def test_genus2_vertices_lie_on_the_implicit_surface():
     v, f = build("genus2")
-    fun = zoo._genus2_fun(1.0)
+    fun = genus2_function(1.0)
     assert np.abs(fun(v)).max() < 1e-6 * diagonal(v)
     vj, _ = build("genus2", jitter=0.35, seed=7)
     assert np.abs(fun(vj)).max() < 1e-6 * diagonal(vj)
