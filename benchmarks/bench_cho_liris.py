@@ -33,10 +33,11 @@ wall on the 2 cores. Meshes absent from ``--shared``: the script says so and exi
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
+
+from _report import write_report
 
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = ROOT.parent / "shared" / "meshes"
@@ -196,14 +197,8 @@ def report_markdown(report: dict) -> str:
 
 
 def write_outputs(out: Path, report: dict) -> list[Path]:
-    from jaxmark.evaluate.store import json_ready  # NaN -> None
-
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = [out / "cho_liris.json", out / "cho_liris.md"]
-    paths[0].write_text(json.dumps(json_ready(report), indent=1) + "\n")
-    paths[1].write_text(report_markdown(report))
-    return paths
+    """``out/cho_liris.json`` and ``out/cho_liris.md``."""
+    return write_report(out, "cho_liris", report, report_markdown)
 
 
 def main(argv=None) -> int:

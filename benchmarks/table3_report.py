@@ -7,8 +7,9 @@ MRMS reached by the strength search and by the trials' embeddings.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
+
+from _report import write_report
 
 __all__ = ["NAMES", "report_markdown", "table3_report", "write_outputs"]
 
@@ -165,12 +166,5 @@ def report_markdown(report: dict) -> str:
 
 
 def write_outputs(out: Path, report: dict) -> list[Path]:
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-
-    from jaxmark.evaluate.store import json_ready  # NaN -> None
-
-    paths = [out / "table3.json", out / "table3.md"]
-    paths[0].write_text(json.dumps(json_ready(report), indent=1) + "\n")
-    paths[1].write_text(report_markdown(report))
-    return paths
+    """``out/table3.json`` and ``out/table3.md``."""
+    return write_report(out, "table3", report, report_markdown)
