@@ -2,7 +2,7 @@
 
     jaxmark embed IN OUT --key KEY [--strength C] [--patches K] [--n-low NL] [--n-high NH]
         [--analysis smoothed|surface]
-    jaxmark detect IN --key KEY [--json]
+    jaxmark detect IN --key KEY [--json] [--timings]
     jaxmark detect IN [IN ...] | DIR --key KEY   (one JSON line a suspect)
     jaxmark attack IN OUT NAME [--param name=value ...] --seed S
     jaxmark evaluate --meshes ... --attacks paper|liris|table3|NAME,... --trials N --wrong-keys M
@@ -13,7 +13,8 @@
 
 The key may also come from ``--key-file PATH`` or the ``JAXMARK_KEY``
 environment variable, so that it need not show in a process list. Errors are
-one line on stderr and exit status 2.
+one line on stderr and exit status 2. ``--timings`` (embed, detect, demo) prints
+where a command's time went as one JSON line on stderr (:mod:`jaxmark._timings`).
 """
 
 from __future__ import annotations
@@ -80,8 +81,22 @@ def _params(args):
     return Params(**changes)
 
 
+def _timer(args):
+    """The command's phase timer: ``--timings`` prints where the time went (stderr)."""
+    if getattr(args, "timings", False):
+        from jaxmark._timings import Timings
+
+        return Timings().activate()
+    from jaxmark._timings import NoTimings
+
+    return NoTimings()
+
+
 def _cmd_embed(args):
-    from jaxmark import embed, load_mesh, save_mesh
+    tm = args.timer
+    with tm.phase("import"):
+        from jaxmark.mesh.io import load_mesh, save_mesh
+        from jaxmark.scheme.watermark import embed
 
     out = Path(args.output)
     if out.exists() and not args.overwrite:
@@ -90,12 +105,15 @@ def _cmd_embed(args):
         raise CLIError("output would overwrite the input; pass --overwrite to allow it")
     params = _params(args)
     key = _key(args)
-    mesh = load_mesh(args.input)
+    with tm.phase("load"):
+        mesh = load_mesh(args.input)
     t0 = time.perf_counter()
     say = (lambda s: print(s, file=sys.stderr)) if args.verbose else None
-    marked, trace = embed(mesh, key, params, callback=say, return_trace=True)
+    with tm.phase("work"):
+        marked, trace = embed(mesh, key, params, callback=say, return_trace=True)
     dt = time.perf_counter() - t0
-    save_mesh(marked, out, overwrite=args.overwrite)
+    with tm.phase("save"):
+        save_mesh(marked, out, overwrite=args.overwrite)
     print(
         f"embedded into {out}: D_L={trace.d_low[-1]:.5f} D_H={trace.d_high[-1]:.5f} "
         f"after {len(trace.d_low) - 1} iterations, {dt:.1f} s"
@@ -103,14 +121,25 @@ def _cmd_embed(args):
 
 
 def _cmd_detect(args):
-    from jaxmark import detect, load_mesh
-
+    tm = args.timer
     params = _params(args)
     key = _key(args)
     if len(args.input) > 1 or Path(args.input[0]).is_dir():
-        return _detect_batch(args.input, key, params)
-    det = detect(load_mesh(args.input[0]), key, params)
-    if args.json:
+        with tm.phase("work"):
+            return _detect_batch(args.input, key, params)
+    with tm.phase("import"):
+        from jaxmark.mesh.io import load_mesh
+        from jaxmark.scheme.watermark import detect
+    with tm.phase("load"):
+        mesh = load_mesh(args.input[0])
+    with tm.phase("work"):
+        det = detect(mesh, key, params)
+    with tm.phase("output"):
+        _print_detection(det, params, args.json)
+
+
+def _print_detection(det, params, as_json: bool) -> None:
+    if as_json:
         print(json.dumps(det.as_dict()))
     else:
         verdict = "WATERMARKED" if det.watermarked else "not watermarked"
@@ -176,39 +205,43 @@ def _cmd_attack(args):
 
 
 def _cmd_demo(args):
-    import numpy as np
+    tm = args.timer
+    with tm.phase("import"):
+        import numpy as np
 
-    from jaxmark import Mesh, Params, bumpy_blob, detect, embed
-    from jaxmark.attacks import random_similarity, uniform_noise
+        from jaxmark import Mesh, Params, bumpy_blob, detect, embed
+        from jaxmark.attacks import random_similarity, uniform_noise
 
-    print("jaxmark demo: a procedural bumpy blob (10,242 vertices), key 'demo-key'")
-    v, f = bumpy_blob(subdivisions=5)
-    mesh = Mesh(vertices=v, faces=f)
-    params = Params()
-    t0 = time.perf_counter()
-    marked, trace = embed(mesh, "demo-key", params, return_trace=True)
-    print(
-        f"embed: {len(trace.d_low) - 1} closed-loop iterations, {time.perf_counter() - t0:.1f} s; "
-        f"vertex RMS change {np.sqrt(((marked.vertices - v) ** 2).sum(1).mean()):.2e} "
-        f"(bounding-box diagonal {np.linalg.norm(v.max(0) - v.min(0)):.2f})"
-    )
-    va, fa = uniform_noise(
-        np.asarray(marked.vertices), np.asarray(marked.faces), percent=0.1, seed=1
-    )
-    va, fa = random_similarity(va, fa, seed=2)
-    attacked = Mesh(vertices=va, faces=fa)
-    rows = [
-        ("marked, right key", marked, "demo-key"),
-        ("marked + 0.1% noise + similarity, right key", attacked, "demo-key"),
-        ("marked + 0.1% noise + similarity, wrong key", attacked, "not-the-key"),
-        ("original, right key", mesh, "demo-key"),
-    ]
-    for label, m, k in rows:
-        d = detect(m, k, params)
+    with tm.phase("work"):
+        print("jaxmark demo: a procedural bumpy blob (10,242 vertices), key 'demo-key'")
+        v, f = bumpy_blob(subdivisions=5)
+        mesh = Mesh(vertices=v, faces=f)
+        params = Params()
+        t0 = time.perf_counter()
+        marked, trace = embed(mesh, "demo-key", params, return_trace=True)
         print(
-            f"  {label:46s} D_L={d.d_low:.4f} Pfa=10^{d.log10_pfa_low:7.1f} "
-            f"-> {'WATERMARKED' if d.watermarked else 'not watermarked'}"
+            f"embed: {len(trace.d_low) - 1} closed-loop iterations, "
+            f"{time.perf_counter() - t0:.1f} s; "
+            f"vertex RMS change {np.sqrt(((marked.vertices - v) ** 2).sum(1).mean()):.2e} "
+            f"(bounding-box diagonal {np.linalg.norm(v.max(0) - v.min(0)):.2f})"
         )
+        va, fa = uniform_noise(
+            np.asarray(marked.vertices), np.asarray(marked.faces), percent=0.1, seed=1
+        )
+        va, fa = random_similarity(va, fa, seed=2)
+        attacked = Mesh(vertices=va, faces=fa)
+        rows = [
+            ("marked, right key", marked, "demo-key"),
+            ("marked + 0.1% noise + similarity, right key", attacked, "demo-key"),
+            ("marked + 0.1% noise + similarity, wrong key", attacked, "not-the-key"),
+            ("original, right key", mesh, "demo-key"),
+        ]
+        for label, m, k in rows:
+            d = detect(m, k, params)
+            print(
+                f"  {label:46s} D_L={d.d_low:.4f} Pfa=10^{d.log10_pfa_low:7.1f} "
+                f"-> {'WATERMARKED' if d.watermarked else 'not watermarked'}"
+            )
 
 
 def _cmd_evaluate(args):
@@ -350,6 +383,13 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--key", help="the private key (prefer --key-file or JAXMARK_KEY)")
         p.add_argument("--key-file", help="read the key from this file")
 
+    def timings_arg(p):
+        p.add_argument(
+            "--timings", action="store_true",
+            help="print on stderr where the time went (start and imports, load, work, "
+            "JAX's tracing and compilation, save), as one JSON line",
+        )  # fmt: skip
+
     def scheme_args(p):
         p.add_argument("--strength", type=float, help="embedding strength c (default 0.01)")
         p.add_argument("--patches", type=int, help="number of patches K (default 7)")
@@ -369,6 +409,7 @@ def build_parser() -> argparse.ArgumentParser:
     scheme_args(p)
     p.add_argument("--overwrite", action="store_true", help="allow replacing OUT")
     p.add_argument("-v", "--verbose", action="store_true", help="print each iteration")
+    timings_arg(p)
     p.set_defaults(func=_cmd_embed)
 
     p = sub.add_parser(
@@ -388,6 +429,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--json", action="store_true", help="print the Detection as JSON (always, for many)"
     )
+    timings_arg(p)
     p.set_defaults(func=_cmd_detect)
 
     p = sub.add_parser("attack", help="apply a named attack (a preset or a function)")
@@ -457,12 +499,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_tune)
 
     p = sub.add_parser("demo", help="embed, attack and detect on a procedural mesh")
+    timings_arg(p)
     p.set_defaults(func=_cmd_demo)
     return ap
 
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
+    args.timer = _timer(args)
     try:
         args.func(args)
     except CLIError as exc:
@@ -472,6 +516,9 @@ def main(argv=None) -> int:
         msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         print(f"jaxmark: {msg}", file=sys.stderr)
         return 2
+    finally:
+        sys.stdout.flush()
+        args.timer.print()
     return 0
 
 
