@@ -38,23 +38,33 @@ class Frame(NamedTuple):
         return (y / self.scale) @ self.rotation + self.centroid
 
 
-def normalization_frame(vertices: np.ndarray, faces: np.ndarray) -> Frame:
-    """The frame of a (smoothed) mesh; see the module docstring."""
-    area = face_areas(vertices, faces)
-    total = area.sum()
-    if not total > 0:
-        raise ValueError("mesh has zero surface area")
-    bary = vertices[faces].mean(axis=1)
-    w = area / total
+def frame_parts(xp, vertices, corners, area):
+    """The frame's centroid (3,), rotation (3, 3) and scale of a mesh with face corners
+    ``corners`` = ``vertices[faces]`` (m, 3, 3) and face areas ``area`` (m,), written
+    once for numpy and JAX: ``xp`` is ``numpy`` or ``jax.numpy``.
+
+    :func:`normalization_frame` calls it with numpy; the tuner's differentiable frame
+    (:func:`jaxmark.tune.analysis.jax_frame`) with ``jax.numpy``. The third-moment
+    signs are products with a constant +-1 (no derivative), and PCA needs distinct
+    eigenvalues for its derivative, as the frame needs them to be stable at all.
+    """
+    w = area / xp.sum(area)
+    bary = xp.mean(corners, axis=1)
     centroid = w @ bary
     d = bary - centroid
     cov = (d * w[:, None]).T @ d
-    evals, evecs = np.linalg.eigh(cov)
-    axes = evecs[:, ::-1].T.copy()  # rows, decreasing variance
-    for k in range(2):
-        third = w @ (d @ axes[k]) ** 3
-        if third < 0:
-            axes[k] = -axes[k]
-    axes[2] = np.cross(axes[0], axes[1])
-    radius = np.sqrt(((vertices - centroid) ** 2).sum(axis=1).max())
-    return Frame(centroid=centroid, rotation=axes, scale=1.0 / radius)
+    _, evecs = xp.linalg.eigh(cov)
+    axes = evecs[:, ::-1].T  # rows, decreasing variance
+    rows = [axes[k] * xp.where(w @ (d @ axes[k]) ** 3 < 0, -1.0, 1.0) for k in range(2)]
+    rows.append(xp.cross(rows[0], rows[1]))
+    radius = xp.sqrt(xp.max(xp.sum((vertices - centroid) ** 2, axis=1)))
+    return centroid, xp.stack(rows), 1.0 / radius
+
+
+def normalization_frame(vertices: np.ndarray, faces: np.ndarray) -> Frame:
+    """The frame of a (smoothed) mesh; see the module docstring."""
+    area = face_areas(vertices, faces)
+    if not area.sum() > 0:
+        raise ValueError("mesh has zero surface area")
+    centroid, rotation, scale = frame_parts(np, vertices, vertices[faces], area)
+    return Frame(centroid=centroid, rotation=rotation, scale=scale)

@@ -1,37 +1,31 @@
 """Intensive smoothing of the analysis copy (Section IV.A, eq. 23).
 
-The operator depends on the connectivity only (uniform "umbrella" weights
-w_ij = 1 / deg(j), eq. 23), never on the geometry: a prototype found that
-geometry-dependent (cotangent) weights made the parameterisation unstable
-under 0.3% noise (7% coefficient change, against 1.6% with uniform weights).
-Because the weights are fixed, smoothing is a fixed LINEAR map of the vertex
-positions, built once per connectivity (:class:`Smoother`) and applied many
-times; in the embedding loop the map is the same at every iteration.
+The default operators depend on the connectivity only (uniform "umbrella" weights
+w_ij = 1 / deg(j), eq. 23), never on the geometry, so that smoothing is a fixed
+LINEAR map of the vertex positions, built once per connectivity (:class:`Smoother`)
+and applied many times; in the embedding loop the map is the same at every
+iteration. Geometry-dependent weights were measured less stable under noise
+(``docs/measurements.md``).
 
-Two filters are offered:
+Four filters (``SmoothingParams.method``):
 
 ``"implicit"`` (default)
-    One backward-Euler step of the umbrella flow of size ``t``:
+    One backward-Euler step of the umbrella flow of size ``t = strength``:
     ``(D + t (D - A)) Y = D X``, prefactored (sparse LU of an SPD matrix).
     Attenuates graph frequency k by 1 / (1 + t k): a strong low-pass.
 ``"taubin"``
-    ``iterations`` passes of Taubin's lambda|mu filter (lambda = 0.6,
-    pass band k_PB = 0.1), which keeps the low frequencies and the volume.
+    ``iterations`` passes of Taubin's lambda|mu filter (lambda = ``lam``, pass band
+    ``k_pb``), which keeps the low frequencies and the volume; linear, fixed.
 ``"geometric"``
     One backward-Euler step ``(M + t K) Y = M X`` with M the barycentric vertex
     areas of the current geometry, K the graph Laplacian with every edge given
     the cotangent weight of an equilateral pair (1/sqrt 3), t = strength * area:
-    noise-stable weights at a geometric (resolution-independent) scale. Under
-    midpoint subdivision of the fandisk it keeps the patch layout (frame
-    change 4e-4, same patches) where the default changes the scale by 12% and
-    moves every patch; but the remaining chart shift (~1% of L_M) still takes
-    D_L to chance, and after 0.3% noise D_L was 0.68-0.69 against 0.77.
+    noise-stable weights at a geometric (resolution-independent) scale. Depends on
+    the geometry (rebuilt at every call).
 ``"cotan"``
     One backward-Euler step of the cotangent (Laplace-Beltrami) flow,
     ``(M - t L) Y = M X`` with t = strength * total area, rebuilt from the
-    geometry at every call. Measured worse: on the fandisk (K = 7, c = 0.01,
-    strength 0.005) D_L after 0.3% noise was 0.59 against 0.76 with the default,
-    after 2 Taubin iterations 0.55 against 0.85.
+    geometry at every call.
 """
 
 from __future__ import annotations
@@ -52,10 +46,12 @@ class SmoothingParams:
     """How the analysis copy is smoothed.
 
     Attributes:
-        method: "implicit" or "taubin".
-        strength: the time step t of the implicit filter.
-        iterations: Taubin passes.
-        lam, k_pb: Taubin's lambda and pass band.
+        method: one of :data:`METHODS`, "implicit" (default), "taubin", "geometric"
+            or "cotan" (see the module docstring).
+        strength: the time step: t itself for "implicit"; t in units of the
+            mesh's total area for "geometric" and "cotan"; unused by "taubin".
+        iterations: Taubin passes ("taubin" only).
+        lam, k_pb: Taubin's lambda and pass band ("taubin" only).
     """
 
     method: str = "implicit"
@@ -63,6 +59,11 @@ class SmoothingParams:
     iterations: int = 100
     lam: float = 0.6
     k_pb: float = 0.1
+
+    @property
+    def mu(self) -> float:
+        """Taubin's mu, from lambda and the pass band: 1 / (k_PB - 1 / lambda)."""
+        return 1.0 / (self.k_pb - 1.0 / self.lam)
 
     def __post_init__(self):
         if self.method not in METHODS:
@@ -85,6 +86,7 @@ class Smoother:
             raise ValueError("mesh has isolated vertices; remove unreferenced vertices first")
         self._deg = deg
         self._faces = np.asarray(faces, dtype=np.int64)
+        self._system = self._walk = None
         if params.method == "geometric":
             # Every edge gets the cotangent weight of an equilateral triangle pair.
             self._stiff = (sp.diags(deg) - a).tocsc() / np.sqrt(3.0)
@@ -92,10 +94,30 @@ class Smoother:
             pass
         elif params.method == "implicit":
             d = sp.diags(deg)
-            system = (d + params.strength * (d - a)).tocsc()
-            self._lu = spla.splu(system)
+            self._system = (d + params.strength * (d - a)).tocsc()
+            self._lu = spla.splu(self._system)
         else:
             self._walk = (sp.diags(1.0 / deg) @ a).tocsr()
+
+    @property
+    def degrees(self) -> np.ndarray:
+        """The vertex degrees (n,), the diagonal D of the umbrella operator."""
+        return self._deg
+
+    @property
+    def faces(self) -> np.ndarray:
+        """The connectivity (m, 3) the operator was built for."""
+        return self._faces
+
+    @property
+    def system(self):
+        """The implicit filter's sparse matrix D + t (D - A) (None for other methods)."""
+        return self._system
+
+    @property
+    def walk(self):
+        """Taubin's umbrella walk D^-1 A, sparse (None for other methods)."""
+        return self._walk
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         p = self.params
@@ -114,9 +136,15 @@ class Smoother:
             return spla.splu((mass - t * lap).tocsc()).solve(mass @ v)
         if p.method == "implicit":
             return self._lu.solve(self._deg[:, None] * x)
-        mu = 1.0 / (p.k_pb - 1.0 / p.lam)
         y = np.array(x, dtype=np.float64, copy=True)
         for _ in range(p.iterations):
-            y = y + p.lam * (self._walk @ y - y)
-            y = y + mu * (self._walk @ y - y)
+            y = taubin_pass(self._walk, y, p.lam, p.mu)
         return y
+
+
+def taubin_pass(walk, y, lam, mu):
+    """One lambda|mu pass of Taubin's filter with the umbrella walk ``walk`` (a scipy or
+    JAX sparse matrix, applied by ``@``): numpy for :class:`Smoother`, JAX for the
+    tuner's :class:`~jaxmark.tune.analysis.JaxSmoother`."""
+    y = y + lam * (walk @ y - y)
+    return y + mu * (walk @ y - y)

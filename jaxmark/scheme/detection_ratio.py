@@ -39,7 +39,7 @@ from jaxmark.scheme.gaussian import gaussian_log_pfa
 from jaxmark.scheme.normal import LN10
 from jaxmark.scheme.tail import log_tail_saddlepoint
 
-__all__ = ["DetectionStats", "detection_ratio", "quantization_residuals"]
+__all__ = ["DetectionStats", "band_ratio", "detection_ratio", "quantization_residuals"]
 
 
 class DetectionStats(NamedTuple):
@@ -103,8 +103,14 @@ def quantization_residuals(coeffs, w, c, t_min):
 _PFA_MODELS = ("saddlepoint", "gaussian")
 
 
-def _band_stats(a, ratio, sel, c, mean, pfa_model):
-    """One band, entries already restricted to the band: (K, n_band) arrays."""
+def band_ratio(a, ratio, sel):
+    """D_F of eq. 59 over the entries ``sel`` (|S_F|, eq. 62) and the paper's H0 sigma.
+
+    ``a`` = |u'|, ``ratio`` = 1 - v (:func:`quantization_residuals`), ``sel`` the
+    band's in-lattice mask, all of one shape. Returns ``(count, d, sigma)``; an empty
+    S_F gives d = sigma = nan. Pure JAX and differentiable in ``a`` and ``ratio``
+    (the tuner's :func:`jaxmark.tune.analysis.detection_value` is this function).
+    """
     count = jnp.sum(sel).astype(jnp.int64)
     s1 = jnp.sum(jnp.where(sel, a, 0.0))
     s_num = jnp.sum(jnp.where(sel, a * ratio, 0.0))
@@ -113,6 +119,13 @@ def _band_stats(a, ratio, sel, c, mean, pfa_model):
     safe = jnp.where(ok, s1, 1.0)
     d = jnp.where(ok, 1.0 - s_num / safe, jnp.nan)
     sigma = jnp.where(ok, jnp.sqrt(s2 / 12.0) / safe, jnp.nan)
+    return count, d, sigma
+
+
+def _band_stats(a, ratio, sel, c, mean, pfa_model):
+    """One band, entries already restricted to the band: (K, n_band) arrays."""
+    count, d, sigma = band_ratio(a, ratio, sel)
+    ok = count > 0
     dd = jnp.where(ok, d, 1.0)
     if pfa_model == "gaussian":
         log_pfa = gaussian_log_pfa(dd, jnp.where(ok, sigma, 1.0), mean)

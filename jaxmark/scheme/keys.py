@@ -38,6 +38,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxmark.spheroidal.legendre import degrees_orders, n_coefs, symmetric_mask
+
 __all__ = [
     "KDF_SALT",
     "KDF_ITERATIONS",
@@ -63,23 +65,23 @@ STREAM_NAMES = ("centres", "radii", "reference", "watermark", "strengths")
 
 
 def n_coefficients(n_max: int) -> int:
-    """(n_max + 1)^2, the length of one patch's flat coefficient array."""
-    n_max = _check_n_max(n_max)
-    return (n_max + 1) ** 2
+    """(n_max + 1)^2, the length of one patch's flat coefficient array
+    (:func:`jaxmark.spheroidal.legendre.n_coefs`, with the key streams' check of n_max)."""
+    return n_coefs(_check_n_max(n_max))
 
 
 def degree_order(n_max: int) -> tuple[np.ndarray, np.ndarray]:
-    """Degree n and order m of every flat index (numpy int64 arrays, shape (n_coef,))."""
-    n_max = _check_n_max(n_max)
-    n = np.concatenate([np.full(2 * k + 1, k) for k in range(n_max + 1)]).astype(np.int64)
-    m = np.concatenate([np.arange(-k, k + 1) for k in range(n_max + 1)]).astype(np.int64)
-    return n, m
+    """Degree n and order m of every flat index (numpy int64 arrays, shape (n_coef,)):
+    :func:`jaxmark.spheroidal.legendre.degrees_orders`, the one layout of the package."""
+    return degrees_orders(_check_n_max(n_max))
 
 
 def watermark_mask(n_max: int) -> np.ndarray:
-    """Boolean (n_coef,): True on the watermarked entries, n >= 1 and n + m even."""
-    n, m = degree_order(n_max)
-    return (n >= 1) & ((n + m) % 2 == 0)
+    """Boolean (n_coef,): True on the watermarked entries, n >= 1 and n + m even
+    (:func:`jaxmark.spheroidal.legendre.symmetric_mask` without the DC term)."""
+    mask = symmetric_mask(_check_n_max(n_max))
+    mask[0] = False
+    return mask
 
 
 def _check_n_max(n_max) -> int:

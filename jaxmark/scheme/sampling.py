@@ -36,7 +36,8 @@ import jax.numpy as jnp
 import numpy as np
 import scipy.sparse as sp
 
-from jaxmark.spheroidal.legendre import degrees_orders
+from jaxmark.scheme.keys import watermark_mask
+from jaxmark.spheroidal.legendre import assoc_legendre_unrolled, degrees_orders
 
 # Radon's 7-point degree-5 rule on the triangle: barycentric points and weights
 # (weights sum to 1; multiply by the triangle's area).
@@ -59,22 +60,30 @@ RULE_WEIGHTS = np.array([9 / 40, _WA, _WA, _WA, _WB, _WB, _WB])
 
 
 def analysed_indices(n_max: int) -> np.ndarray:
-    """Flat indices (n*n + n + m) of the coefficients a patch carries: n >= 1, n + m even."""
-    n, m = degrees_orders(n_max)
-    return np.flatnonzero((n >= 1) & ((n + m) % 2 == 0))
+    """Flat indices (n*n + n + m) of the coefficients a patch carries: n >= 1, n + m even
+    (where :func:`jaxmark.scheme.keys.watermark_mask` is True)."""
+    return np.flatnonzero(watermark_mask(n_max))
 
 
-def taper(l: np.ndarray, radius: float, width: float) -> np.ndarray:
-    """cos^2 taper: 1 up to (1 - width) L_M, 0 from L_M on."""
-    s = np.clip((l / radius - (1.0 - width)) / width, 0.0, 1.0)
-    return np.cos(0.5 * np.pi * s) ** 2
+def _like(l, y):
+    """``y`` as a numpy array when ``l`` is one (a numpy caller gets numpy back)."""
+    return np.asarray(y) if isinstance(l, np.ndarray) else y
 
 
-def jacobian(l: np.ndarray, radius: float) -> np.ndarray:
-    """J(l) = (pi / 2 L) sin(pi l / 2 L) / l, the density of dOmega in the (X, Y) plane."""
+def taper(l, radius, width):
+    """cos^2 taper: 1 up to (1 - width) L_M, 0 from L_M on. One JAX implementation for
+    the kernels (traced ``l``) and for numpy callers (numpy in, numpy out)."""
+    s = jnp.clip((l / radius - (1.0 - width)) / width, 0.0, 1.0)
+    return _like(l, jnp.cos(0.5 * np.pi * s) ** 2)
+
+
+def jacobian(l, radius):
+    """J(l) = (pi / 2 L) sin(pi l / 2 L) / l, the density of dOmega in the (X, Y) plane,
+    smooth at l = 0 (J = pi^2 / 4 L^2). JAX, numpy in and numpy out as :func:`taper`."""
     x = 0.5 * np.pi * l / radius
-    sinc = np.where(x > 1e-8, np.sin(x) / np.where(x > 1e-8, x, 1.0), 1.0 - x * x / 6.0)
-    return (0.5 * np.pi / radius) ** 2 * sinc
+    safe = jnp.where(x > 1e-8, x, 1.0)
+    sinc = jnp.where(x > 1e-8, jnp.sin(safe) / safe, 1.0 - x * x / 6.0)
+    return _like(l, (0.5 * np.pi / radius) ** 2 * sinc)
 
 
 @partial(jax.jit, static_argnums=(2,))
@@ -83,25 +92,15 @@ def analysed_basis(lam, phi, n_max):
     in the order of :func:`analysed_indices`.
 
     The same 4pi-normalized functions as :func:`jaxmark.spheroidal.legendre.real_harmonics`
-    (a test holds them together), by the standard fully-normalized recursion
-    unrolled over (n, m), so that XLA fuses it into one pass over the points and
-    computes no column it does not return.
+    (a test holds them together), by the same recursion unrolled over (n, m)
+    (:func:`jaxmark.spheroidal.legendre.assoc_legendre_unrolled`), so that XLA fuses
+    it into one pass over the points and computes no column it does not return.
     """
     t = jnp.sin(phi)
     s = jnp.cos(phi)
     cos_m = [jnp.ones_like(lam)] + [jnp.cos(m * lam) for m in range(1, n_max + 1)]
     sin_m = [jnp.zeros_like(lam)] + [jnp.sin(m * lam) for m in range(1, n_max + 1)]
-    p = {(0, 0): jnp.ones_like(t)}
-    for m in range(1, n_max + 1):
-        f = np.sqrt(3.0) if m == 1 else np.sqrt((2 * m + 1) / (2 * m))
-        p[(m, m)] = f * s * p[(m - 1, m - 1)]
-    for m in range(n_max + 1):
-        if m + 1 <= n_max:
-            p[(m + 1, m)] = np.sqrt(2 * m + 3) * t * p[(m, m)]
-        for n in range(m + 2, n_max + 1):
-            a = np.sqrt((4 * n * n - 1) / (n * n - m * m))
-            b = np.sqrt(((n - 1) ** 2 - m * m) * (2 * n + 1) / ((n * n - m * m) * (2 * n - 3)))
-            p[(n, m)] = a * t * p[(n - 1, m)] - b * p[(n - 2, m)]
+    p = assoc_legendre_unrolled(t, s, n_max)
     cols = []
     for n in range(1, n_max + 1):
         for m in range(-n, n + 1):
@@ -165,7 +164,8 @@ def patch_map_reference(
     lq = np.hypot(q[..., 0], q[..., 1])
     xi = np.mod(np.arctan2(q[..., 1], q[..., 0]), 2 * np.pi)
     radius = chart.radius
-    w = a_xy[:, None] * RULE_WEIGHTS[None, :] * jacobian(lq, radius) * taper(lq, radius, width)
+    jac, tau = jacobian(lq, radius), taper(lq, radius, width)
+    w = a_xy[:, None] * RULE_WEIGHTS[None, :] * jac * tau
     w = np.where(lq < radius, w, 0.0).ravel()
     keep = w != 0.0
     phi = 0.5 * np.pi * (1.0 - lq.ravel()[keep] / radius)
@@ -197,17 +197,16 @@ def _signed_area(p0, p1, p2):
     )
 
 
-def _point_weight(q, a_xy, weight, radius, width):
+def point_weight(q, a_xy, weight, radius, width):
     """At one rule point q (F, 2) of every face: l = |q|, x = pi l / 2 L_M and the
     quadrature weight w = area * rule weight * J(l) * taper(l), zero from l >= L_M on."""
     lq = jnp.hypot(q[:, 0], q[:, 1])
     x = 0.5 * np.pi * lq / radius
-    safe = jnp.where(x > 1e-8, x, 1.0)
-    sinc = jnp.where(x > 1e-8, jnp.sin(safe) / safe, 1.0 - x * x / 6.0)
-    jac = (0.5 * np.pi / radius) ** 2 * sinc
-    tp = jnp.clip((lq / radius - (1.0 - width)) / width, 0.0, 1.0)
-    tau = jnp.cos(0.5 * np.pi * tp) ** 2
+    jac, tau = jacobian(lq, radius), taper(lq, radius, width)
     return lq, x, jnp.where(lq < radius, a_xy * weight * jac * tau, 0.0)
+
+
+_point_weight = point_weight  # the name jaxmark.scheme.surface.quadrature imports
 
 
 @partial(jax.jit, static_argnums=(2, 3))
@@ -239,7 +238,7 @@ def corner_moments(xy, radius, n_max, width):
         beta = points[k]
         q = beta[0] * p0 + beta[1] * p1 + beta[2] * p2
         xi = jnp.mod(jnp.arctan2(q[:, 1], q[:, 0]), 2 * np.pi)
-        lq, _, w = _point_weight(q, a_xy, weights[k], radius, width)
+        lq, _, w = point_weight(q, a_xy, weights[k], radius, width)
         phi = 0.5 * np.pi * (1.0 - jnp.minimum(lq, radius) / radius)
         e = analysed_basis(xi, phi, n_max) * w[:, None]  # (F, r)
         return mom + beta[None, :, None] * e[:, None, :], wsum + beta[None, :] * w[:, None]
@@ -258,12 +257,15 @@ def corner_moments(xy, radius, n_max, width):
 COEF_CHUNK = 4096
 
 
-def _shifted_legendre(x, n_terms):
+def shifted_legendre(x, n_terms):
     """P_0..P_{n_terms-1} at x (Bonnet's recursion), stacked on the last axis."""
     out = [jnp.ones_like(x), x]
     for j in range(1, n_terms - 1):
         out.append(((2 * j + 1) * x * out[j] - j * out[j - 1]) / (j + 1))
     return jnp.stack(out[:n_terms], axis=-1)
+
+
+_shifted_legendre = shifted_legendre  # the name jaxmark.scheme.surface.quadrature imports
 
 
 def _factor_tables(n_max: int):
@@ -279,18 +281,7 @@ def _factor_tables(n_max: int):
     # from the seed Q_kk = prod of the sectoral factors: evaluate it on Chebyshev
     # nodes of t in (-1, 1) and fit exactly (a polynomial of degree <= 12).
     t = np.cos(np.pi * (np.arange(64) + 0.5) / 64)
-    q = {}
-    seed = np.ones_like(t)
-    for k in range(n_max + 1):
-        if k > 0:
-            seed = seed * (np.sqrt(3.0) if k == 1 else np.sqrt((2 * k + 1) / (2 * k)))
-        q[(k, k)] = seed
-        if k + 1 <= n_max:
-            q[(k + 1, k)] = np.sqrt(2 * k + 3) * t * seed
-        for nn in range(k + 2, n_max + 1):
-            a = np.sqrt((4 * nn * nn - 1) / (nn * nn - k * k))
-            b = np.sqrt(((nn - 1) ** 2 - k * k) * (2 * nn + 1) / ((nn * nn - k * k) * (2 * nn - 3)))
-            q[(nn, k)] = a * t * q[(nn - 1, k)] - b * q[(nn - 2, k)]
+    q = assoc_legendre_unrolled(t, 1.0, n_max)  # s = 1: the seeds are the sectoral factors
     k = np.abs(m[rows])
     vals = np.stack([q[(int(nn), int(kk))] for nn, kk in zip(n[rows], k, strict=True)], axis=1)
     # Q_nk is even in t, of degree n - k <= n_max: n_max // 2 + 1 terms in t^2.
@@ -314,7 +305,7 @@ def _rule_point(beta, p0, p1, p2, a_xy, weight, radius, width, n_even, n_max):
     """One quadrature point per face: its weight w (F,) and the factorized basis
     there, P_j(2 t^2 - 1) (F, n_even) and s^k (cos, sin)(k lam) (F, 2 n_max + 1)."""
     q = beta[0] * p0 + beta[1] * p1 + beta[2] * p2
-    lq, x, w = _point_weight(q, a_xy, weight, radius, width)
+    lq, x, w = point_weight(q, a_xy, weight, radius, width)
     # phi = pi/2 (1 - l/L): t = sin(phi) = cos(x), s = cos(phi) = sin(x); lam = xi.
     xc = jnp.minimum(x, 0.5 * np.pi)
     t, s = jnp.cos(xc), jnp.sin(xc)
@@ -328,7 +319,7 @@ def _rule_point(beta, p0, p1, p2, a_xy, weight, radius, width, n_even, n_max):
         re, im = re * zr - im * zi, re * zi + im * zr
         cols += [re, im]
     g = jnp.stack(cols, axis=-1)
-    pj = _shifted_legendre(2 * t * t - 1, n_even)
+    pj = shifted_legendre(2 * t * t - 1, n_even)
     return w, pj, g
 
 

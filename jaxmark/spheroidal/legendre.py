@@ -27,10 +27,12 @@ import numpy as np
 
 __all__ = [
     "assoc_legendre",
+    "assoc_legendre_unrolled",
     "coef_index",
     "degrees_orders",
     "n_coefs",
     "real_harmonics",
+    "recursion_coefficients",
     "symmetric_mask",
 ]
 
@@ -74,7 +76,7 @@ def symmetric_mask(n_max: int) -> np.ndarray:
 
 
 @functools.cache
-def _recursion_tables(n_max: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def recursion_coefficients(n_max: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Coefficients of the fully normalized recursions, float64 numpy arrays.
 
     ``a[n, m]``, ``b[n, m]`` (shape (n_max+1, n_max+1), zero for m >= n) give
@@ -97,6 +99,32 @@ def _recursion_tables(n_max: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     for n in range(2, size):
         f[n] = np.sqrt((2.0 * n + 1) / (2 * n))
     return a, b, f
+
+
+_recursion_tables = recursion_coefficients  # the name the scan below has always used
+
+
+def assoc_legendre_unrolled(t, s, n_max: int) -> dict[tuple[int, int], object]:
+    """P*_nm for 0 <= m <= n <= n_max as a dict ``{(n, m): array}``, the standard
+    fully normalized recursion (the coefficients of :func:`recursion_coefficients`)
+    unrolled over (n, m) in Python.
+
+    ``t = sin(phi)`` and ``s = cos(phi)`` are numpy or JAX arrays (only products and
+    differences are taken, so either works, traced or not). Where the scan of
+    :func:`assoc_legendre` keeps the compile time flat in n_max, this form lets XLA
+    fuse a small n_max's recursion into one pass over the points, and lets a caller
+    take only the (n, m) it needs. ``s = 1`` gives the polynomial part P*_nm / s^m.
+    """
+    a, b, f = recursion_coefficients(int(n_max))
+    p = {(0, 0): np.ones_like(t) if isinstance(t, np.ndarray) else jnp.ones_like(t)}
+    for m in range(1, n_max + 1):
+        p[(m, m)] = f[m] * s * p[(m - 1, m - 1)]
+    for m in range(n_max + 1):
+        if m + 1 <= n_max:
+            p[(m + 1, m)] = a[m + 1, m] * t * p[(m, m)]
+        for n in range(m + 2, n_max + 1):
+            p[(n, m)] = a[n, m] * t * p[(n - 1, m)] - b[n, m] * p[(n - 2, m)]
+    return p
 
 
 @functools.cache

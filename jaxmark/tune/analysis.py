@@ -42,8 +42,11 @@ import jax.numpy as jnp
 import numpy as np
 import scipy.sparse as sp
 
+from jaxmark.mesh.frame import Frame, frame_parts
+from jaxmark.mesh.smoothing import taubin_pass
 from jaxmark.scheme import lattice as _lattice
 from jaxmark.scheme.bands import band_masks
+from jaxmark.scheme.detection_ratio import band_ratio
 from jaxmark.scheme.tail import threshold_for_pfa_saddlepoint
 from jaxmark.spheroidal.coordinates import cartesian_to_jacobi
 from jaxmark.spheroidal.legendre import n_coefs
@@ -61,22 +64,15 @@ __all__ = [
 ]
 
 
-class JaxFrame(NamedTuple):
-    """centroid (3,), rotation (3, 3) rows the axes, scale (): y = s R (x - c)."""
-
-    centroid: jax.Array
-    rotation: jax.Array
-    scale: jax.Array
-
-    def apply(self, x):
-        return self.scale * (x - self.centroid) @ self.rotation.T
-
-    def invert(self, y):
-        return (y / self.scale) @ self.rotation + self.centroid
+#: The frame of :mod:`jaxmark.mesh.frame` (a NamedTuple, so a pytree; its ``apply`` and
+#: ``invert`` take JAX arrays as they take numpy ones): centroid (3,), rotation (3, 3)
+#: rows the axes, scale (): y = s R (x - c).
+JaxFrame = Frame
 
 
 def jax_frame(vertices, faces) -> JaxFrame:
-    """:func:`jaxmark.mesh.frame.normalization_frame` in JAX (differentiable).
+    """:func:`jaxmark.mesh.frame.normalization_frame` in JAX (differentiable): the same
+    :func:`~jaxmark.mesh.frame.frame_parts`, with ``jax.numpy``.
 
     The two sign choices (third moments) are held at their values; PCA needs
     distinct eigenvalues for its derivative, as the real frame needs them to be
@@ -85,21 +81,7 @@ def jax_frame(vertices, faces) -> JaxFrame:
     t = vertices[faces]
     cross = jnp.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
     area = 0.5 * jnp.sqrt(jnp.sum(cross * cross, axis=1))
-    w = area / jnp.sum(area)
-    bary = jnp.mean(t, axis=1)
-    centroid = w @ bary
-    d = bary - centroid
-    cov = (d * w[:, None]).T @ d
-    cov = 0.5 * (cov + cov.T)
-    _, evecs = jnp.linalg.eigh(cov)
-    axes = evecs[:, ::-1].T
-    rows = []
-    for k in range(2):
-        third = w @ (d @ axes[k]) ** 3
-        rows.append(axes[k] * jax.lax.stop_gradient(jnp.where(third < 0, -1.0, 1.0)))
-    rows.append(jnp.cross(rows[0], rows[1]))
-    radius = jnp.sqrt(jnp.max(jnp.sum((vertices - centroid) ** 2, axis=1)))
-    return JaxFrame(centroid, jnp.stack(rows), 1.0 / radius)
+    return JaxFrame(*frame_parts(jnp, vertices, t, area))
 
 
 @jax.tree_util.register_pytree_node_class
@@ -119,16 +101,12 @@ class JaxSmoother:
     @classmethod
     def from_smoother(cls, smoother) -> JaxSmoother:
         p = smoother.params
-        deg = np.asarray(smoother._deg, dtype=np.float64)
+        deg = np.asarray(smoother.degrees, dtype=np.float64)
         if p.method == "implicit":
-            # Rebuild the symmetric system from the walk's pattern: A = adjacency.
-            a = _adjacency_from_smoother(smoother)
-            system = sp.diags(deg) + p.strength * (sp.diags(deg) - a)
-            return cls("implicit", PrefactoredSolve(system), jnp.asarray(deg))
+            return cls("implicit", PrefactoredSolve(smoother.system), jnp.asarray(deg))
         if p.method == "taubin":
-            walk = sp.csr_matrix(smoother._walk)
-            mu = 1.0 / (p.k_pb - 1.0 / p.lam)
-            return cls("taubin", bcoo(walk), jnp.asarray(deg), p.lam, mu, p.iterations)
+            walk = sp.csr_matrix(smoother.walk)
+            return cls("taubin", bcoo(walk), jnp.asarray(deg), p.lam, p.mu, p.iterations)
         raise ValueError(
             f"smoothing method {p.method!r} depends on the geometry and has no fixed "
             "linear operator; use frame='frozen'"
@@ -147,18 +125,10 @@ class JaxSmoother:
             return self.operator(self.deg[:, None] * x)
 
         def body(y, _):
-            y = y + self.lam * (self.operator @ y - y)
-            y = y + self.mu * (self.operator @ y - y)
-            return y, None
+            return taubin_pass(self.operator, y, self.lam, self.mu), None
 
         y, _ = jax.lax.scan(body, x, None, length=self.iterations)
         return y
-
-
-def _adjacency_from_smoother(smoother):
-    from jaxmark.mesh.geometry import adjacency
-
-    return adjacency(len(smoother._deg), smoother._faces)
 
 
 @jax.tree_util.register_pytree_node_class
@@ -290,10 +260,7 @@ def _band_value(u, qu, c, sel, pfa):
     a = jnp.abs(u)
     den = jnp.where(sel, jnp.abs(qu * c), 1.0)
     ratio = jnp.where(sel, jnp.abs((u - qu) * (1.0 - c)) / den, 0.0)
-    s1 = jnp.sum(jnp.where(sel, a, 0.0))
-    s2 = jnp.sum(jnp.where(sel, a * a, 0.0))
-    d = 1.0 - jnp.sum(jnp.where(sel, a * ratio, 0.0)) / s1
-    sigma = jnp.sqrt(s2 / 12.0) / s1
+    _, d, sigma = band_ratio(a, ratio, sel)  # the detector's own D_L and sigma
     # The detector's own threshold (saddlepoint tail of the weighted v); it moves with
     # the weights |u'|, but only slowly, so the gradient holds it fixed.
     thr = jax.lax.stop_gradient(
