@@ -80,6 +80,19 @@ def code_digest() -> str:
     return h.hexdigest()[:16]
 
 
+#: Fields that Params no longer has, which run files written before still carry; they
+#: never changed a result (``alpha``: see :mod:`jaxmark.scheme.params`).
+_LEGACY_PARAMS = ("alpha",)
+
+
+def _drop_legacy_params(settings) -> None:
+    """Remove :data:`_LEGACY_PARAMS` from a stored run's settings (in place)."""
+    params = settings.get("params") if isinstance(settings, dict) else None
+    if isinstance(params, dict):
+        for name in _LEGACY_PARAMS:
+            params.pop(name, None)
+
+
 def check_run_file(out: Path, settings: T.Settings, shas: dict, baselines=None) -> None:
     """Create or check ``run.json``: same settings, mesh files and baseline parameters
     (``baselines``: method -> BaselineMethod), or EvalError.
@@ -94,6 +107,7 @@ def check_run_file(out: Path, settings: T.Settings, shas: dict, baselines=None) 
     code = code_digest()
     if path.exists():
         old = json.loads(path.read_text())
+        _drop_legacy_params(old.get("settings"))
         if old.get("settings") != json_ready(fp):
             diff = sorted(k for k in fp if json_ready(fp[k]) != old.get("settings", {}).get(k))
             raise EvalError(

@@ -4,7 +4,8 @@
 (factorizing the heat and Poisson systems) with heat time t (libigl's default,
 the squared mean edge length, when t is None); ``distance(source)`` is then one
 ``igl.heat_geodesics_solve`` per source vertex. The heat method's distance at
-its own source is about +-2e-4 rather than 0 (FACTS.md); it is subtracted.
+its own source is not 0 (about +-2e-4 on the unit-radius meshes; ``docs/measurements.md``);
+it is subtracted.
 The mesh must have no unreferenced vertices (libigl's precompute fails).
 """
 

@@ -24,7 +24,7 @@ azimuthal-equidistant map of the patch.
 
 A chart is rejected (the candidate is skipped) when any face wholly inside the
 patch has a parameter-plane area below ``fold_ratio`` of its surface area,
-which is how a fold of the map shows (the prototype's cut-locus faces).
+which is how a fold of the map shows (faces across the cut locus).
 """
 
 from __future__ import annotations

@@ -10,6 +10,7 @@ the mesh move the centre continuously.
 
 from __future__ import annotations
 
+import warnings
 from typing import NamedTuple
 
 import jax
@@ -82,5 +83,12 @@ class RayCaster:
 
 
 def first_hit(vertices: np.ndarray, faces: np.ndarray, direction: np.ndarray):
-    """First intersection of the ray t * direction (t > 0) with the mesh; see RayCaster."""
+    """Deprecated (no caller): ``RayCaster(vertices, faces).first_hit(direction)``, which
+    builds the caster once for many rays."""
+    warnings.warn(
+        "jaxmark.scheme.layout.first_hit is deprecated and will be removed; use "
+        "RayCaster(vertices, faces).first_hit(direction)",
+        DeprecationWarning,
+        stacklevel=2,
+    )
     return RayCaster(vertices, faces).first_hit(direction)

@@ -1,16 +1,27 @@
-"""The scheme's parameters as one frozen, hashable pytree-friendly dataclass.
+"""The scheme's parameters as one frozen, hashable dataclass (a static argument, not a
+pytree: every field is a constant of the analysis).
 
 Defaults follow the paper where it gives a value (K = 7 patches, N_L = 5,
-N_H = 12, c_nm = 0.01) and our measurements where it leaves one open (see the
-reading guide in ``shared/paper``): the reference spheroid alpha = 1,
-eps = 0.2 after scaling the smoothed mesh to unit largest radius, the
+N_H = 12, c_nm = 0.01) and our measurements where it leaves one open
+(``benchmarks/results/``): the focal distance eps = 0.2 of the spheroidal
+coordinates after scaling the smoothed mesh to unit largest radius, the
 threshold t_min, the distribution of the patch radii L_M, the taper, the
 smoothing, and the closed-loop embedder's stopping rule.
+
+The paper also names the reference spheroid's semi-axes alpha and b
+(eps = sqrt(alpha^2 - b^2), eqs 1-4). The analysis depends on eps alone: the
+coordinates (lambda, phi, u) are those of the confocal family (eq. 3), u is
+analysed with its patch mean removed, and a patch maps onto the reference
+spheroid by its angles (eqs 32-34). ``alpha`` was a field that changed nothing
+but a bound on eps; it is accepted, with a ``DeprecationWarning``, and is no
+longer part of the parameters (nor of their dict and equality).
 """
 
 from __future__ import annotations
 
+import inspect
 import math
+import warnings
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, fields, replace
 
@@ -30,8 +41,8 @@ class Params:
         strengths_by_degree: c_n for each degree n = 0..N_H (overrides ``strength``
             and ``strength_high``; what ``jaxmark.tune`` produces).
         t_min: embedding threshold (eq. 42), in units of the unit-radius mesh.
-        alpha, eps: the reference oblate spheroid's semi-major axis and
-            absolute eccentricity (eqs 1-4); b = sqrt(alpha^2 - eps^2).
+        eps: the focal distance of the oblate spheroidal (Jacobi) coordinates,
+            eqs 3-10, in units of the unit-radius smoothed mesh; 0 < eps < 1.
         radius_min, radius_max: L_M is drawn uniformly in this range, in units of
             sqrt(A / (pi K)), A the area of the smoothed normalized mesh (the radius
             of K equal discs that would cover it), so that K patches fit on thin
@@ -71,7 +82,6 @@ class Params:
     strength_high: float | None = None
     strengths_by_degree: tuple[float, ...] | None = None
     t_min: float = 0.001
-    alpha: float = 1.0
     eps: float = 0.2
     radius_min: float = 0.6
     radius_max: float = 0.9
@@ -110,8 +120,8 @@ class Params:
             bad("strengths_by_degree", "needs n_high + 1 values in (0, 1), index = degree n")
         if not self.t_min > 0:
             bad("t_min", "must be > 0")
-        if not (self.alpha > 0 and 0 < self.eps < self.alpha):
-            bad("eps", "need 0 < eps < alpha")
+        if not 0 < self.eps < getattr(self, "_legacy_alpha", 1.0):  # (a deprecated alpha)
+            bad("eps", "need 0 < eps < 1")
         if not 0 < self.radius_min <= self.radius_max:
             bad("radius_min", "need 0 < radius_min <= radius_max")
         if not 0 < self.taper < 1:
@@ -124,9 +134,18 @@ class Params:
             bad("n_candidates", "must be >= n_patches")
 
     @property
+    def alpha(self) -> float:
+        """Deprecated: the reference spheroid's semi-major axis, which changes nothing
+        (see the module docstring); 1.0 unless ``Params(alpha=...)`` gave another."""
+        warnings.warn(_ALPHA_DEPRECATED, DeprecationWarning, stacklevel=2)
+        return getattr(self, "_legacy_alpha", 1.0)
+
+    @property
     def b(self) -> float:
-        """Semi-minor axis of the reference spheroid."""
-        return math.sqrt(self.alpha**2 - self.eps**2)
+        """Deprecated: the reference spheroid's semi-minor axis sqrt(alpha^2 - eps^2),
+        which the analysis never uses (see the module docstring)."""
+        warnings.warn(_ALPHA_DEPRECATED, DeprecationWarning, stacklevel=2)
+        return math.sqrt(getattr(self, "_legacy_alpha", 1.0) ** 2 - self.eps**2)
 
     @property
     def c_high(self) -> float:
@@ -150,3 +169,24 @@ class Params:
         if isinstance(kw.get("smoothing"), Mapping):
             kw["smoothing"] = SmoothingParams(**kw["smoothing"])
         return cls(**kw)
+
+
+_ALPHA_DEPRECATED = (
+    "Params.alpha and Params.b have no effect (the analysis depends on eps alone) and "
+    "will be removed; drop them"
+)
+_dataclass_init = Params.__init__
+
+
+def _init(self, *args, alpha=None, **kwargs):
+    if alpha is not None:
+        warnings.warn(_ALPHA_DEPRECATED, DeprecationWarning, stacklevel=2)
+        if not alpha > 0:
+            raise ValueError(f"parameter alpha={alpha!r}: must be > 0")
+        object.__setattr__(self, "_legacy_alpha", float(alpha))  # only bounds eps, as before
+    _dataclass_init(self, *args, **kwargs)
+
+
+_init.__doc__ = _dataclass_init.__doc__
+_init.__signature__ = inspect.signature(_dataclass_init)
+Params.__init__ = _init

@@ -1,10 +1,10 @@
 """Sampling a patch by quadrature over the mesh's own faces (Sections IV.B-C).
 
 The paper samples u on a regular (l, xi) grid located by barycentric
-coordinates (eqs 28-31). A prototype found that grid sampling makes the
-analysis jump under tiny changes of the mesh (a grid point falls in one face or
-the next; points no face contains), so that embedding and blind detection
-could not agree. Here the analysis integrates over the faces instead:
+coordinates (eqs 28-31). Grid sampling makes the analysis jump under tiny
+changes of the mesh (a grid point falls in one face or the next; points no face
+contains), so that embedding and blind detection cannot agree. Here the
+analysis integrates over the faces instead:
 
 * u (the spheroidal height of the ORIGINAL normalized mesh, eq. 28) is taken
   as linear inside each face, in the patch's parameter plane
@@ -117,8 +117,8 @@ BASIS_CHUNK = 16384
 def basis_at(lam: np.ndarray, phi: np.ndarray, n_max: int) -> np.ndarray:
     """:func:`analysed_basis` at the points (p, r), evaluated in fixed-size chunks of
     ``BASIS_CHUNK`` points (the last one zero-padded), so that jit compiles once
-    per ``n_max``, whatever the patch sizes (padding to a per-patch bucket made
-    each new bucket length a fresh compilation, ~0.25 s, inside warm embeddings)."""
+    per ``n_max``, whatever the patch sizes (a per-patch length would make each new
+    length a fresh compilation inside warm embeddings)."""
     p = len(lam)
     n_chunks = max(1, -(-p // BASIS_CHUNK))
     lp = np.zeros(n_chunks * BASIS_CHUNK)
@@ -244,9 +244,8 @@ def corner_moments(xy, radius, n_max, width):
         return mom + beta[None, :, None] * e[:, None, :], wsum + beta[None, :] * w[:, None]
 
     # Unrolled over the seven points (a Python loop): XLA then fuses each point's
-    # basis into the accumulation. lax.fori_loop halves the compile time (about
-    # 9 s against 18 s at load 7) but ran 1.8x slower (0.20 s against 0.11 s a
-    # chunk), and compilation happens once per process and N_H.
+    # basis into the accumulation. lax.fori_loop compiles faster but runs slower
+    # (docs/measurements.md), and compilation happens once per process and N_H.
     carry = (jnp.zeros((xy.shape[0], 3, r)), jnp.zeros((xy.shape[0], 3)))
     for k in range(len(RULE_WEIGHTS)):
         carry = point(k, carry)

@@ -9,7 +9,7 @@
 
 Pass these objects to jitted functions as ARGUMENTS (they are pytrees), not as
 closed-over constants: XLA otherwise constant-folds their index arrays, which
-took 14 s on the bunny.
+is slow on large meshes (``docs/measurements.md``).
 """
 
 from __future__ import annotations

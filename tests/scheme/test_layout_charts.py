@@ -53,7 +53,7 @@ def test_chart_on_sphere_is_azimuthal_equidistant(sphere):
     verts = np.unique(f[chart.faces])
     exact = np.arccos(np.clip(v[verts] @ d, -1, 1))  # great-circle distance on the unit sphere
     inner = exact < 0.8
-    # Heat-method distance: within 2% of the largest distance, as FACTS.md measured.
+    # Heat-method distance: within 2% of the largest distance (docs/measurements.md).
     assert np.max(np.abs(chart.l[verts][inner] - exact[inner])) < 0.02 * 0.8
     np.testing.assert_allclose(np.hypot(*chart.xy[verts].T), chart.l[verts], atol=1e-12)
     # Parameter-plane faces keep their orientation (injective chart).

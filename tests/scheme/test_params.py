@@ -1,0 +1,43 @@
+"""Params: the deprecated reference-spheroid options and the dict round trip."""
+
+import json
+
+import pytest
+
+from jaxmark.evaluate.files import check_run_file
+from jaxmark.evaluate.trials import Settings
+from jaxmark.scheme.params import Params
+
+
+def test_alpha_and_b_are_deprecated_and_change_nothing():
+    with pytest.warns(DeprecationWarning, match="no effect"):
+        p = Params(alpha=1.0)
+    assert p == Params() and hash(p) == hash(Params())
+    assert "alpha" not in Params().to_dict()
+    with pytest.warns(DeprecationWarning):
+        assert Params().alpha == 1.0
+    with pytest.warns(DeprecationWarning):
+        assert Params(eps=0.6).b == pytest.approx(0.8)
+
+
+def test_a_deprecated_alpha_still_bounds_eps_as_before():
+    with pytest.raises(ValueError, match="eps"):
+        Params(eps=1.5)
+    with pytest.warns(DeprecationWarning):
+        assert Params(alpha=2.0, eps=1.5).eps == 1.5
+    with pytest.warns(DeprecationWarning), pytest.raises(ValueError, match="alpha"):
+        Params(alpha=-1.0)
+
+
+def test_dicts_with_alpha_still_load(tmp_path):
+    d = json.loads(json.dumps({**Params(n_patches=3).to_dict(), "alpha": 1.0}))
+    assert Params.from_dict(d) == Params(n_patches=3)
+    # A run folder written while alpha was a field resumes with the same settings.
+    settings = Settings(params=Params(n_patches=3))
+    check_run_file(tmp_path, settings, {"m": "0" * 16})
+    run = json.loads((tmp_path / "run.json").read_text())
+    run["settings"]["params"]["alpha"] = 1.0
+    (tmp_path / "run.json").write_text(json.dumps(run))
+    check_run_file(tmp_path, settings, {"m": "0" * 16})
+    with pytest.raises(Exception, match="other settings"):
+        check_run_file(tmp_path, Settings(params=Params(n_patches=4)), {"m": "0" * 16})
