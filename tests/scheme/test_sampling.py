@@ -147,7 +147,7 @@ def test_factorized_basis_matches_recursion(n_max):
     table, against the (n, m) recursion, up to the poles of phi."""
     import jax.numpy as jnp
 
-    from jaxmark.scheme.sampling import _shifted_legendre, analysed_basis, factor_tables
+    from jaxmark.scheme.sampling import analysed_basis, factor_tables, shifted_legendre
 
     coef, trig_col = factor_tables(n_max)
     rng = np.random.default_rng(n_max)
@@ -159,7 +159,7 @@ def test_factorized_basis_matches_recursion(n_max):
     for k in range(1, n_max + 1):
         g += [s**k * np.cos(k * lam), s**k * np.sin(k * lam)]
     g = np.stack(g, 1)
-    pj = np.asarray(_shifted_legendre(jnp.asarray(2 * t * t - 1), coef.shape[0]))
+    pj = np.asarray(shifted_legendre(jnp.asarray(2 * t * t - 1), coef.shape[0]))
     ref = np.asarray(analysed_basis(jnp.asarray(lam), jnp.asarray(phi), n_max))
     # Relative to the largest value (about sqrt(2 n_max + 1) and more for the sectoral terms).
     scale = np.abs(ref).max()
