@@ -9,7 +9,7 @@ trimesh). The modules: :mod:`.mesh_type`, :mod:`.loaders`, :mod:`.writers`,
 :mod:`.procedural`, :mod:`.zoo`.
 """
 
-from typing import TYPE_CHECKING
+from jaxmark._lazy import lazy_exports
 
 # name -> the module that defines it
 _LAZY = {
@@ -43,72 +43,5 @@ _LAZY = {
     "zoo_mesh": "jaxmark.mesh.zoo",
 }
 
-__all__ = [
-    "FORMATS",
-    "FilledMesh",
-    "Frame",
-    "HeatGeodesics",
-    "Mesh",
-    "MeshAttributes",
-    "MeshError",
-    "MeshIOWarning",
-    "Smoother",
-    "SmoothingParams",
-    "TOPOLOGY",
-    "ZOO",
-    "adjacency",
-    "boundary_loops",
-    "bumpy_blob",
-    "bumpy_torus",
-    "connected_components",
-    "face_areas",
-    "face_normals_areas",
-    "fill_holes",
-    "load_mesh",
-    "normalization_frame",
-    "save_mesh",
-    "vertex_areas",
-    "vertex_normals",
-    "volume_frame",
-    "volume_moments",
-    "zoo_mesh",
-]
-
-
-def __getattr__(name: str):
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    import importlib
-
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value  # later look-ups skip this function
-    return value
-
-
-def __dir__():
-    return sorted(set(globals()) | set(_LAZY))
-
-
-if TYPE_CHECKING:  # for type checkers and IDEs: the names as they resolve
-    from jaxmark.mesh.errors import MeshError, MeshIOWarning  # noqa: F401
-    from jaxmark.mesh.formats import FORMATS  # noqa: F401
-    from jaxmark.mesh.frame import Frame, normalization_frame  # noqa: F401
-    from jaxmark.mesh.geodesics import HeatGeodesics  # noqa: F401
-    from jaxmark.mesh.geometry import (
-        adjacency,
-        boundary_loops,
-        connected_components,
-        face_areas,
-        face_normals_areas,
-        vertex_areas,
-        vertex_normals,
-    )  # noqa: F401
-    from jaxmark.mesh.holes import FilledMesh, fill_holes  # noqa: F401
-    from jaxmark.mesh.loaders import load_mesh  # noqa: F401
-    from jaxmark.mesh.mesh_type import Mesh, MeshAttributes  # noqa: F401
-    from jaxmark.mesh.procedural import bumpy_blob, bumpy_torus  # noqa: F401
-    from jaxmark.mesh.smoothing import Smoother, SmoothingParams  # noqa: F401
-    from jaxmark.mesh.volume import volume_frame, volume_moments  # noqa: F401
-    from jaxmark.mesh.writers import save_mesh  # noqa: F401
-    from jaxmark.mesh.zoo import TOPOLOGY, ZOO, zoo_mesh  # noqa: F401
+__all__ = sorted(_LAZY)
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY)

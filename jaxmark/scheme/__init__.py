@@ -11,7 +11,7 @@ so that importing one module of the scheme does not import all of it. Deeper nam
 (``detection_ratio`` is not re-exported: it names a module of the package.)
 """
 
-from typing import TYPE_CHECKING
+from jaxmark._lazy import lazy_exports
 
 # name -> the module that defines it
 _LAZY = {
@@ -72,122 +72,5 @@ _LAZY = {
     "batch_detection_ratio": "jaxmark.scheme.batch_detection",
 }
 
-__all__ = [
-    "Analysis",
-    "Analyzer",
-    "Chart",
-    "Detection",
-    "DetectionStats",
-    "EmbedTrace",
-    "EmbeddingError",
-    "GaussianEER",
-    "KeyStreams",
-    "Params",
-    "PatchError",
-    "PatchMap",
-    "ROC",
-    "RandomWatermarks",
-    "RayCaster",
-    "SurfaceAnalysis",
-    "SurfaceAnalyzer",
-    "analysed_indices",
-    "analyzer_for",
-    "as_key",
-    "band_masks",
-    "band_ratio",
-    "batch_detection_ratio",
-    "build_chart",
-    "closed_loop",
-    "degree_order",
-    "derive_key",
-    "detect",
-    "detection_from_coeffs",
-    "detection_sigma",
-    "draw_candidates",
-    "embed",
-    "embed_coefficients",
-    "empirical_eer",
-    "empirical_roc",
-    "false_alarm_probability",
-    "gaussian_eer",
-    "gaussian_eer_threshold",
-    "h0_v_moments",
-    "key_streams",
-    "lattice_point",
-    "log_tail_saddlepoint",
-    "n_coefficients",
-    "patch_coefficients",
-    "patch_map",
-    "quantization_residuals",
-    "quantize",
-    "random_watermarks",
-    "ratios",
-    "strengths",
-    "threshold_for_pfa",
-    "threshold_for_pfa_saddlepoint",
-    "watermark_mask",
-    "watermark_sequence",
-    "watermarks",
-]
-
-
-def __getattr__(name: str):
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    import importlib
-
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value  # later look-ups skip this function
-    return value
-
-
-def __dir__():
-    return sorted(set(globals()) | set(_LAZY))
-
-
-if TYPE_CHECKING:  # for type checkers and IDEs: the names as they resolve
-    from jaxmark.scheme.analysis import Analysis, Analyzer, PatchError  # noqa: F401
-    from jaxmark.scheme.bands import band_masks  # noqa: F401
-    from jaxmark.scheme.batch_detection import batch_detection_ratio  # noqa: F401
-    from jaxmark.scheme.charts import Chart, build_chart  # noqa: F401
-    from jaxmark.scheme.detection_ratio import DetectionStats, band_ratio, quantization_residuals  # noqa: F401
-    from jaxmark.scheme.embedder import EmbeddingError, closed_loop, ratios, strengths, watermarks  # noqa: F401
-    from jaxmark.scheme.gaussian import detection_sigma, false_alarm_probability, threshold_for_pfa  # noqa: F401
-    from jaxmark.scheme.h0_sequences import RandomWatermarks, random_watermarks  # noqa: F401
-    from jaxmark.scheme.keys import (
-        KeyStreams,
-        as_key,
-        degree_order,
-        derive_key,
-        key_streams,
-        n_coefficients,
-        watermark_mask,
-        watermark_sequence,
-    )  # noqa: F401
-    from jaxmark.scheme.lattice import embed_coefficients, lattice_point, quantize  # noqa: F401
-    from jaxmark.scheme.layout import RayCaster, draw_candidates  # noqa: F401
-    from jaxmark.scheme.params import Params  # noqa: F401
-    from jaxmark.scheme.roc import (
-        ROC,
-        GaussianEER,
-        empirical_eer,
-        empirical_roc,
-        gaussian_eer,
-        gaussian_eer_threshold,
-    )  # noqa: F401
-    from jaxmark.scheme.sampling import PatchMap, analysed_indices, patch_coefficients, patch_map  # noqa: F401
-    from jaxmark.scheme.surface import SurfaceAnalysis, SurfaceAnalyzer  # noqa: F401
-    from jaxmark.scheme.tail import (
-        h0_v_moments,
-        log_tail_saddlepoint,
-        threshold_for_pfa_saddlepoint,
-    )  # noqa: F401
-    from jaxmark.scheme.watermark import (
-        Detection,
-        EmbedTrace,
-        analyzer_for,
-        detect,
-        detection_from_coeffs,
-        embed,
-    )  # noqa: F401
+__all__ = sorted(_LAZY)
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY)
