@@ -10,6 +10,14 @@
 * :mod:`.transform` -- forward (eq. 22, with the ``1/4pi`` normalization of eq. 18) and inverse
   (eq. 13) transforms of mirror-symmetric functions, on the grid and at scattered points, and the
   difference synthesis of eq. 51.
+
+:mod:`.grid` and :mod:`.transform` are the paper's transform of a function sampled on a grid
+(eqs 13, 22, 28-31, 51): a tested, benchmarked implementation (``benchmarks/bench_transforms.py``)
+that the scheme does NOT use. The scheme's analysis integrates u over the mesh's own faces
+(:mod:`jaxmark.scheme.sampling`, :mod:`jaxmark.scheme.surface.quadrature`), because grid
+sampling jumps when a grid point changes face; what it takes from this package is the
+coordinates (:mod:`.coordinates`), the basis and its recursion and the coefficient layout
+(:mod:`.legendre`).
 * :mod:`.reference` -- slow numpy/scipy reference used by the tests (not re-exported).
 
 Everything is float64 (importing :mod:`jaxmark` enables ``jax_enable_x64``), jitted and

@@ -1,5 +1,8 @@
 """Sampling of the northern half of the reference spheroid; patch maps (eqs 20-22, 31-38).
 
+The paper's grid, for :mod:`jaxmark.spheroidal.transform`; the scheme's analysis does not
+sample on it (it integrates on the mesh's faces, :mod:`jaxmark.scheme.sampling`).
+
 Every function ``U`` the scheme analyses is mirror symmetric, ``U(lam, -phi) = U(lam, phi)``
 (eqs 20 and 38), so only the northern half ``phi > 0`` is sampled:
 

@@ -1,5 +1,9 @@
 """Forward and inverse surface-harmonic transforms of mirror-symmetric functions (eqs 13, 18-22).
 
+The paper's transform of gridded samples, tested and benchmarked on its own; the scheme's
+analysis does not call it (it integrates on the mesh's faces, :mod:`jaxmark.scheme.sampling`,
+with the same basis of :mod:`jaxmark.spheroidal.legendre` and the normalization of eq. 22).
+
 Normalization (used throughout the package; the constant ``alpha / 2 pi`` printed in eq. 22 does
 not agree with eqs 14-17, which fix the one used here): with ``dOmega = cos(phi) dphi dlam``,
 

@@ -241,9 +241,11 @@ class DetectionValue(NamedTuple):
 def detection_value(coeffs, w, c, t_min, n_low: int, n_high: int, pfa: float) -> DetectionValue:
     """D_L of eq. 59 with the lattice cells held fixed (differentiable in ``coeffs``).
 
-    ``coeffs`` (K, n_coef), ``w`` (K, n_coef), ``c`` scalar or (n_coef,). The
-    threshold is that of ``detect``: 1/2 - sigma ndtri(pfa), sigma from the weights
-    |u'| (it moves with the coefficients too).
+    ``coeffs`` (K, n_coef), ``w`` (K, n_coef), ``c`` scalar or (n_coef,). D_L and
+    sigma are the detector's own (:func:`jaxmark.scheme.detection_ratio.band_ratio`);
+    the threshold is that of ``detect``, the saddlepoint tail's for ``pfa``
+    (:func:`jaxmark.scheme.tail.threshold_for_pfa_saddlepoint`) with the weights
+    |u'|, held fixed under differentiation (it moves only slowly with them).
     """
     n_max = int(round(np.sqrt(coeffs.shape[-1]))) - 1
     low, _ = band_masks(n_max, n_low, n_high)
