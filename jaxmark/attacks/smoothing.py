@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from jaxmark.mesh.smoothing import taubin_mu
+
 from ._mesh import as_arrays, boundary_vertex_mask, umbrella_matrix
 
 __all__ = ["laplacian_smoothing", "taubin_mu", "taubin_smoothing"]
@@ -28,12 +30,6 @@ def _smooth(v, f, factors, keep_boundary):
     for factor in factors:
         v = v + factor * np.where(move, w @ v - v, 0.0)
     return v
-
-
-def taubin_mu(lambda_: float = 0.6, k_pb: float = 0.1) -> float:
-    """Taubin's negative factor: ``1 / lambda + 1 / mu = k_PB``, so ``mu = 1 / (k_PB -
-    1 / lambda)`` (-0.6383 for the paper's lambda = 0.6, k_PB = 0.1)."""
-    return 1.0 / (k_pb - 1.0 / lambda_)
 
 
 def taubin_smoothing(

@@ -63,7 +63,7 @@ class SmoothingParams:
     @property
     def mu(self) -> float:
         """Taubin's mu, from lambda and the pass band: 1 / (k_PB - 1 / lambda)."""
-        return 1.0 / (self.k_pb - 1.0 / self.lam)
+        return taubin_mu(self.lam, self.k_pb)
 
     def __post_init__(self):
         if self.method not in METHODS:
@@ -140,6 +140,13 @@ class Smoother:
         for _ in range(p.iterations):
             y = taubin_pass(self._walk, y, p.lam, p.mu)
         return y
+
+
+def taubin_mu(lambda_: float = 0.6, k_pb: float = 0.1) -> float:
+    """Taubin's negative factor: ``1 / lambda + 1 / mu = k_PB``, so ``mu = 1 / (k_PB -
+    1 / lambda)`` (-0.6383 for the paper's lambda = 0.6, k_PB = 0.1); the analysis'
+    smoother and the Taubin attacks (:mod:`jaxmark.attacks.smoothing`) both use it."""
+    return 1.0 / (k_pb - 1.0 / lambda_)
 
 
 def taubin_pass(walk, y, lam, mu):
