@@ -168,6 +168,23 @@ def _cells(summary: dict) -> dict:
     return {(c["mesh"], c["attack"]): c for c in summary["cells"]}
 
 
+def _header(corner: str, meshes: Sequence[str]) -> list[str]:
+    """The heading rows of a table with one column per mesh."""
+    return [
+        f"| {corner} | " + " | ".join(mesh_heading(m) for m in meshes) + " |",
+        "|---|" + "---|" * len(meshes),
+    ]
+
+
+def _mesh_table(corner: str, meshes: Sequence[str], keys, label, cell) -> str:
+    """A Markdown table of one row per key (headed ``label(key)``) and one column per
+    mesh (``cell(mesh, key)``), under :func:`_header`."""
+    lines = _header(corner, meshes)
+    for k in keys:
+        lines.append("| " + " | ".join([label(k)] + [cell(m, k) for m in meshes]) + " |")
+    return "\n".join(lines)
+
+
 def table_one(summary: dict, h0: str = "full", paper: bool = True) -> str:
     """Table I: Gaussian-fit EER of D_L per attack (rows) and mesh (columns).
 
@@ -181,26 +198,20 @@ def table_one(summary: dict, h0: str = "full", paper: bool = True) -> str:
     cells = _cells(summary)
     meshes = mesh_order(list(dict.fromkeys(c["mesh"] for c in summary["cells"])))
     attacks = list(dict.fromkeys(c["attack"] for c in summary["cells"]))
-    lines = [
-        "| attack | " + " | ".join(mesh_heading(m) for m in meshes) + " |",
-        "|---|" + "---|" * len(meshes),
-    ]
-    for a in attacks:
+
+    def cell(m, a):
+        c = cells.get((m, a))
         letter = paper_letter(a)
-        row = [attack_label(a)]
-        for m in meshes:
-            c = cells.get((m, a))
-            fig = PAPER_TABLE_I[letter].get(m) if letter else None
-            if c is None or c["trials"] == 0:
-                ours = DASH
-            else:
-                s = c["h0"][h0]
-                ours = format_log10(s["log10_eer"])
-                if c["h1"]["n_failed"]:
-                    ours += "†"
-            row.append(f"{ours} ({_paper(fig)})" if paper else ours)
-        lines.append("| " + " | ".join(row) + " |")
-    return "\n".join(lines)
+        fig = PAPER_TABLE_I[letter].get(m) if letter else None
+        if c is None or c["trials"] == 0:
+            ours = DASH
+        else:
+            ours = format_log10(c["h0"][h0]["log10_eer"])
+            if c["h1"]["n_failed"]:
+                ours += "†"
+        return f"{ours} ({_paper(fig)})" if paper else ours
+
+    return _mesh_table("attack", meshes, attacks, attack_label, cell)
 
 
 def table_two(summary: dict) -> str:
@@ -209,19 +220,14 @@ def table_two(summary: dict) -> str:
     meshes = mesh_order(list(dict.fromkeys(e["mesh"] for e in emb)))
     strengths = list(dict.fromkeys(e["strength"] for e in emb))
     index = {(e["mesh"], e["strength"]): e for e in emb}
-    lines = [
-        "| c_nm | " + " | ".join(mesh_heading(m) for m in meshes) + " |",
-        "|---|" + "---|" * len(meshes),
-    ]
-    for c in strengths:
+
+    def cell(m, c):
         paper_row = next((v for k, v in PAPER_TABLE_II.items() if math.isclose(k, c)), {})
-        row = [f"{c:g}"]
-        for m in meshes:
-            e = index.get((m, c))
-            ours = DASH if e is None or not e["n"] else format_value(e["median_mrms"])
-            row.append(f"{ours} ({_paper(paper_row.get(m))})")
-        lines.append("| " + " | ".join(row) + " |")
-    return "\n".join(lines)
+        e = index.get((m, c))
+        ours = DASH if e is None or not e["n"] else format_value(e["median_mrms"])
+        return f"{ours} ({_paper(paper_row.get(m))})"
+
+    return _mesh_table("c_nm", meshes, strengths, lambda c: f"{c:g}", cell)
 
 
 def ber_table(cells: list) -> str:
@@ -230,22 +236,16 @@ def ber_table(cells: list) -> str:
     index = {(c["mesh"], c["attack"]): c for c in cells}
     meshes = mesh_order(list(dict.fromkeys(c["mesh"] for c in cells)))
     attacks = list(dict.fromkeys(c["attack"] for c in cells))
-    lines = [
-        "| attack | " + " | ".join(mesh_heading(m) for m in meshes) + " |",
-        "|---|" + "---|" * len(meshes),
-    ]
-    for a in attacks:
-        row = [attack_label(a)]
-        for m in meshes:
-            c = index.get((m, a))
-            b = None if c is None or not c["trials"] else c.get("ber")
-            if b is None or b["mean"] is None:
-                row.append(DASH)
-            else:
-                failed = f", {b['n_failed']} failed" if b["n_failed"] else ""
-                row.append(f"{b['mean']:.4f} (max {b['max']:.4f}{failed})")
-        lines.append("| " + " | ".join(row) + " |")
-    return "\n".join(lines)
+
+    def cell(m, a):
+        c = index.get((m, a))
+        b = None if c is None or not c["trials"] else c.get("ber")
+        if b is None or b["mean"] is None:
+            return DASH
+        failed = f", {b['n_failed']} failed" if b["n_failed"] else ""
+        return f"{b['mean']:.4f} (max {b['max']:.4f}{failed})"
+
+    return _mesh_table("attack", meshes, attacks, attack_label, cell)
 
 
 def baseline_mrms_table(embeddings: list) -> str:
@@ -253,23 +253,17 @@ def baseline_mrms_table(embeddings: list) -> str:
     meshes = mesh_order(list(dict.fromkeys(e["mesh"] for e in embeddings)))
     alphas = list(dict.fromkeys(e["strength"] for e in embeddings))
     index = {(e["mesh"], e["strength"]): e for e in embeddings}
-    lines = [
-        "| alpha | " + " | ".join(mesh_heading(m) for m in meshes) + " |",
-        "|---|" + "---|" * len(meshes),
-    ]
-    for a in alphas:
-        row = [f"{a:g}"]
-        for m in meshes:
-            e = index.get((m, a))
-            if e is None or not e["n"]:
-                row.append(DASH)
-            else:
-                row.append(
-                    f"{format_value(e['median_mrms'])} ({format_value(e['min_mrms'])} - "
-                    f"{format_value(e['max_mrms'])}, n = {e['n']})"
-                )
-        lines.append("| " + " | ".join(row) + " |")
-    return "\n".join(lines)
+
+    def cell(m, a):
+        e = index.get((m, a))
+        if e is None or not e["n"]:
+            return DASH
+        return (
+            f"{format_value(e['median_mrms'])} ({format_value(e['min_mrms'])} - "
+            f"{format_value(e['max_mrms'])}, n = {e['n']})"
+        )
+
+    return _mesh_table("alpha", meshes, alphas, lambda a: f"{a:g}", cell)
 
 
 def _pm(mean, std) -> str:
@@ -323,10 +317,7 @@ def timing_table(timings: dict) -> str:
         ("attack_trial_s", "attack trial total"),
     ]
     meshes = mesh_order(list(timings))
-    lines = [
-        "| seconds (median) | " + " | ".join(mesh_heading(m) for m in meshes) + " |",
-        "|---|" + "---|" * len(meshes),
-    ]
+    lines = _header("seconds (median)", meshes)
     for k, label in keys:
         vals = [timings[m].get(k) for m in meshes]
         lines.append(

@@ -11,37 +11,31 @@ trimesh). The modules: :mod:`.mesh_type`, :mod:`.loaders`, :mod:`.writers`,
 
 from jaxmark._lazy import lazy_exports
 
-# name -> the module that defines it
-_LAZY = {
-    "Mesh": "jaxmark.mesh.mesh_type",
-    "MeshAttributes": "jaxmark.mesh.mesh_type",
-    "MeshError": "jaxmark.mesh.errors",
-    "MeshIOWarning": "jaxmark.mesh.errors",
-    "load_mesh": "jaxmark.mesh.loaders",
-    "save_mesh": "jaxmark.mesh.writers",
-    "FORMATS": "jaxmark.mesh.formats",
-    "adjacency": "jaxmark.mesh.geometry",
-    "boundary_loops": "jaxmark.mesh.geometry",
-    "connected_components": "jaxmark.mesh.geometry",
-    "face_areas": "jaxmark.mesh.geometry",
-    "face_normals_areas": "jaxmark.mesh.geometry",
-    "vertex_areas": "jaxmark.mesh.geometry",
-    "vertex_normals": "jaxmark.mesh.geometry",
-    "FilledMesh": "jaxmark.mesh.holes",
-    "fill_holes": "jaxmark.mesh.holes",
-    "Smoother": "jaxmark.mesh.smoothing",
-    "SmoothingParams": "jaxmark.mesh.smoothing",
-    "Frame": "jaxmark.mesh.frame",
-    "normalization_frame": "jaxmark.mesh.frame",
-    "volume_frame": "jaxmark.mesh.volume",
-    "volume_moments": "jaxmark.mesh.volume",
-    "HeatGeodesics": "jaxmark.mesh.geodesics",
-    "bumpy_blob": "jaxmark.mesh.procedural",
-    "bumpy_torus": "jaxmark.mesh.procedural",
-    "TOPOLOGY": "jaxmark.mesh.zoo",
-    "ZOO": "jaxmark.mesh.zoo",
-    "zoo_mesh": "jaxmark.mesh.zoo",
+# the public names, by the module that defines them
+_EXPORTS = {
+    ".mesh_type": ("Mesh", "MeshAttributes"),
+    ".errors": ("MeshError", "MeshIOWarning"),
+    ".loaders": ("load_mesh",),
+    ".writers": ("save_mesh",),
+    ".formats": ("FORMATS",),
+    ".geometry": (
+        "adjacency",
+        "boundary_loops",
+        "connected_components",
+        "face_areas",
+        "face_normals_areas",
+        "vertex_areas",
+        "vertex_normals",
+    ),
+    ".holes": ("FilledMesh", "fill_holes"),
+    ".smoothing": ("Smoother", "SmoothingParams"),
+    ".frame": ("Frame", "normalization_frame"),
+    ".volume": ("volume_frame", "volume_moments"),
+    ".geodesics": ("HeatGeodesics",),
+    ".procedural": ("bumpy_blob", "bumpy_torus"),
+    ".zoo": ("TOPOLOGY", "ZOO", "zoo_mesh"),
 }
+_LAZY = {name: __name__ + module for module, names in _EXPORTS.items() for name in names}
 
 __all__ = sorted(_LAZY)
 __getattr__, __dir__ = lazy_exports(__name__, _LAZY)
