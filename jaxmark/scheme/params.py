@@ -73,6 +73,12 @@ class Params:
             D_L and D_H at least this.
         anderson_memory: history of the Anderson-accelerated loop (0: plain).
         pfa: the false-alarm rate at which ``detect`` decides (on D_L).
+        detector: ``"ratio"`` (the paper's D_L, the default) or ``"weighted"``
+            (D_L's votes weighed by their reliability under vertex noise,
+            :mod:`jaxmark.scheme.reliability`; smoothed analysis only).
+        reliability_noise: the per-vertex noise s in u that the weighted detector
+            assumes, in units of the unit-radius mesh (None: estimated blindly from
+            the suspect, :func:`jaxmark.scheme.reliability.noise_scale`).
     """
 
     n_patches: int = 7
@@ -98,6 +104,8 @@ class Params:
     target_ratio: float = 0.9995
     anderson_memory: int = 4
     pfa: float = 1e-9
+    detector: str = "ratio"
+    reliability_noise: float | None = None
 
     def __post_init__(self):
         def bad(name, why):
@@ -130,6 +138,12 @@ class Params:
             bad("pfa", "must lie in (0, 1)")
         if self.analysis not in ("smoothed", "surface"):
             bad("analysis", "must be 'smoothed' or 'surface'")
+        if self.detector not in ("ratio", "weighted"):
+            bad("detector", "must be 'ratio' or 'weighted'")
+        if self.detector == "weighted" and self.analysis != "smoothed":
+            bad("detector", "the weighted detector is implemented for analysis='smoothed'")
+        if self.reliability_noise is not None and not self.reliability_noise > 0:
+            bad("reliability_noise", "must be > 0 or None")
         if self.n_candidates < self.n_patches:
             bad("n_candidates", "must be >= n_patches")
 

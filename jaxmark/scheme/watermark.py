@@ -179,9 +179,14 @@ def detect(mesh: Mesh, key, params: Params | None = None) -> Detection:
     params = Params() if params is None else params
     streams = _streams(key)
     analyzer = analyzer_for(mesh.n_vertices, mesh.faces, params)
+    weighted = params.detector == "weighted"
     a = analyzer.analyze(
-        np.array(mesh.vertices[analyzer.vertices]), streams, require_all=False, with_maps=False
+        np.array(mesh.vertices[analyzer.vertices]), streams, require_all=False, with_maps=weighted
     )
+    if weighted:  # opt-in: D_L's votes weighed by their reliability
+        from jaxmark.scheme.reliability import weighted_detection
+
+        return weighted_detection(analyzer, a, streams, params)
     return detection_from_coeffs(a.coeffs, a.patch_ids, streams, params)
 
 
