@@ -1,7 +1,8 @@
 """Markdown tables laid out as the paper's Tables I and II, with its figures beside ours.
 
 Konstantinides et al., IEEE TMM 2009, Section V, c_nm = 0.01, K = 7, N_L = 5,
-N_H = 12 (figures copied from ``shared/meshes/README.md``):
+N_H = 12 (the figures as the paper prints them, in :data:`PAPER_TABLE_I` and
+:data:`PAPER_TABLE_II`):
 
 * Table I: the equal error rate of the low-frequency detector D_L, attack
   (rows A..K) by mesh (columns Horse, Igea, Bunny, Fandisk);
