@@ -19,16 +19,29 @@ closed form (:func:`vote_gain`). Its excess over the H0 mean, g(rho) = E1[v] -
 E0[v], falls from 1 - E0[v] ~ 0.495 at rho = 0 like exp(-pi^2 rho^2 / 2) (the
 saw-tooth's fundamental).
 
-**The statistic.** D_W = sum_S omega_k v_k / sum_S omega_k over the band's S_F,
-with the linear-optimal (maximum-deflection) weights omega_k = g(rho_k) / Var0(v_k)
-(Var0 from :func:`jaxmark.scheme.tail.h0_v_moments`). D_L is the same statistic
-with omega = |u'|. The weights do not depend on the watermark under test, so under
-H0 the v are those of D_L's model (x uniform in its cell) and the false-alarm
-probability of D_W is the saddlepoint tail of :mod:`jaxmark.scheme.tail` with the
-weights omega, stated exactly as D_L's is. A likelihood-ratio statistic sum log
-f1(v) / f0(v) would be optimal for a known s but is not linear in v, and its tail
-would need a new cumulant generating function per coefficient; the linear form
-keeps the existing, tested tail.
+**The statistic.** D_W = sum_S omega_k v_k / sum_S omega_k over the band's S_F.
+D_L is the same statistic with omega = |u'|. The weights do not depend on the
+watermark under test, so under H0 the v are those of D_L's model (x uniform in its
+cell) and the false-alarm probability of D_W is the saddlepoint tail of
+:mod:`jaxmark.scheme.tail` with the weights omega, stated exactly as D_L's is. Two
+weightings (:func:`reliability_weights`):
+
+* ``"tilt"`` (the detector's): omega_k = lambda_k with K0'(lambda_k) = E1[v_k]
+  (:func:`vote_tilt`), K0 the H0 cumulant generating function of v. This maximises
+  the Chernoff exponent of the H0 tail at the statistic's H1 mean, which is what a
+  Pfa of 1e-9 and below is about. For a reliable vote lambda ~ 1 / E1[1 - v] ~
+  1 / rho ~ |u'| / (s ||B_k||): D_L's weight corrected by the row norm, and only a
+  global scale for small rho, so a wrong s matters little there; for an unreliable
+  one it tends to the deflection weight below.
+* ``"deflection"``: omega_k = g(rho_k) / Var0(v_k), the linear weight that maximises
+  (E1 D - E0 D) / sd0(D) (the Gaussian criterion). It saturates for reliable
+  votes, and so loses the far tail that a few certain votes give (measured on the
+  torus of :mod:`jaxmark.mesh.zoo`: log10 Pfa -39.7 against D_L's -55.1 after
+  Taubin 2, where the tilt gives -56.6).
+
+A likelihood-ratio statistic sum log f1(v) / f0(v) would be optimal for a known s
+but is not linear in v, and its tail would need a new cumulant generating function
+per coefficient; the linear form keeps the existing, tested tail.
 
 **s.** Unknown to the detector. It is estimated blindly from the suspect
 (:func:`noise_scale`): the robust spread of the bi-Laplacian residual L^2 u over
@@ -58,7 +71,13 @@ from jaxmark.scheme import lattice as _lattice
 from jaxmark.scheme.bands import band_masks
 from jaxmark.scheme.detection_ratio import band_ratio, quantization_residuals
 from jaxmark.scheme.normal import LN10
-from jaxmark.scheme.tail import h0_v_moments, log_tail_saddlepoint, threshold_for_pfa_saddlepoint
+from jaxmark.scheme.tail import (
+    _cgf_terms,
+    _v_constants,
+    h0_v_moments,
+    log_tail_saddlepoint,
+    threshold_for_pfa_saddlepoint,
+)
 
 __all__ = [
     "RHO_MAX",
@@ -67,6 +86,9 @@ __all__ = [
     "reliability_weights",
     "row_norms",
     "vote_gain",
+    "vote_tilt",
+    "vote_tilt_reference",
+    "WEIGHTINGS",
     "vote_gain_reference",
     "weighted_detection",
     "weighted_ratio",
@@ -82,22 +104,10 @@ def _f64(x):
     return jnp.asarray(x, dtype=jnp.float64)
 
 
-@jax.jit
-def vote_gain(rho, c):
-    """g(rho) = E[v | delta ~ N(0, (rho c)^2)] - E0[v] for a marked coefficient.
-
-    v is the normalised residual of eq. 60 of x = q (1 + delta), q a lattice point
-    (see the module docstring), E0[v] its H0 mean (:func:`h0_v_moments`). Closed
-    form: in cell j (lattice point q_j = e^{jL} in units of q) v is linear on
-    [q_j / (1 + c), q_j] and on [q_j, q_j / (1 - c)], and
-    int_a^b (alpha + beta d) phi_sigma(d) dd = alpha [Phi(b/sigma) - Phi(a/sigma)]
-    + beta sigma [phi(a/sigma) - phi(b/sigma)]; 2 x 49 cells are summed. Shapes of
-    ``rho`` and ``c`` broadcast; rho >= RHO_MAX gives 0, rho = 0 gives 1 - E0[v].
-    """
-    rho = _f64(rho)
-    c = _f64(c)
-    rho, c = jnp.broadcast_arrays(rho, c)
-    m0 = h0_v_moments(c)[0]
+def _vote_miss(rho, c):
+    """E[1 - v] of a marked coefficient at noise rho (see :func:`vote_gain`), summed
+    from the pieces of 1 - v directly, so that it keeps its relative precision as
+    rho -> 0 (it falls like rho c beta sqrt(2 / pi))."""
     r = jnp.clip(rho, 1e-300, RHO_MAX)
     sig = (r * c)[..., None]
     cc = c[..., None]
@@ -111,10 +121,70 @@ def vote_gain(rho, c):
         pa, pb = jnp.exp(-0.5 * za * za) / _SQRT_2PI, jnp.exp(-0.5 * zb * zb) / _SQRT_2PI
         return alpha * (ndtr(zb) - ndtr(za)) + slope * sig * (pa - pb)
 
-    ev = piece(1.0 - mid * beta, beta, lo, mid) + piece(1.0 + mid * beta, -beta, mid, hi)
-    g = jnp.sum(ev, axis=-1) - m0
+    # 1 - v = (mid - delta) beta below the lattice point, (delta - mid) beta above it
+    ev = piece(mid * beta, -beta, lo, mid) + piece(-mid * beta, beta, mid, hi)
+    return jnp.sum(ev, axis=-1)
+
+
+@jax.jit
+def vote_gain(rho, c):
+    """g(rho) = E[v | delta ~ N(0, (rho c)^2)] - E0[v] for a marked coefficient.
+
+    v is the normalised residual of eq. 60 of x = q (1 + delta), q a lattice point
+    (see the module docstring), E0[v] its H0 mean (:func:`h0_v_moments`). Closed
+    form: in cell j (lattice point q_j = e^{jL} in units of q) 1 - v is linear on
+    [q_j / (1 + c), q_j] and on [q_j, q_j / (1 - c)], and
+    int_a^b (alpha + beta d) phi_sigma(d) dd = alpha [Phi(b/sigma) - Phi(a/sigma)]
+    + beta sigma [phi(a/sigma) - phi(b/sigma)]; 2 x 49 cells are summed. Shapes of
+    ``rho`` and ``c`` broadcast; rho >= RHO_MAX gives 0, rho = 0 gives 1 - E0[v].
+    """
+    rho, c = jnp.broadcast_arrays(_f64(rho), _f64(c))
+    m0 = h0_v_moments(c)[0]
+    g = (1.0 - m0) - _vote_miss(rho, c)
     g = jnp.where(rho <= 0.0, 1.0 - m0, g)
     return jnp.where(rho >= RHO_MAX, 0.0, jnp.maximum(g, 0.0))
+
+
+_TILT_MAX = 1e8  # the largest tilt weight (rho -> 0); ~1 / E1[1 - v]
+_TILT_STEPS = 90
+
+
+@jax.jit
+def vote_tilt(rho, c):
+    """lambda with K0'(lambda) = E1[v]: the exponential tilt of the H0 law of v that
+    moves its mean to the marked coefficient's mean at noise rho.
+
+    For the linear statistic sum_i omega_i v_i, the Chernoff exponent of its H0 tail
+    at its H1 mean, sup_t [t sum omega_i E1 v_i - sum K0(t omega_i)], is largest for
+    omega_i proportional to this lambda_i (the maximiser of each term). Near the H0
+    mean it is the deflection weight g / Var0; for a reliable vote (E1[1 - v] -> 0)
+    it grows like 1 / E1[1 - v] ~ 1 / rho, where g / Var0 saturates. 0 where
+    E1[v] <= E0[v] (rho >= RHO_MAX included); capped at 1e8 (rho = 0). Bisection on
+    ln lambda (90 steps) with 1 - K0'(lambda) from :mod:`jaxmark.scheme.tail`'s
+    cumulant generating function, so that it keeps its precision near 1.
+    """
+    rho, c = jnp.broadcast_arrays(_f64(rho), _f64(c))
+    m0 = h0_v_moments(c)[0]
+    miss = jnp.where(rho <= 0.0, 0.0, _vote_miss(rho, c))
+    target = jnp.log(jnp.maximum(miss, 1e-300))
+    av, bv, l1a, m, coef = _v_constants(c)
+
+    def one_minus_kp(lam):
+        ref, _, dk, _ = _cgf_terms(lam, av, bv, l1a, m, coef)
+        return (1.0 - ref) - dk
+
+    def body(_, carry):
+        lo, hi = carry
+        mid = 0.5 * (lo + hi)
+        above = jnp.log(one_minus_kp(jnp.exp(mid))) > target  # K0' too small: raise
+        return jnp.where(above, mid, lo), jnp.where(above, hi, mid)
+
+    lo = jnp.full(rho.shape, math.log(1e-12))
+    hi = jnp.full(rho.shape, math.log(_TILT_MAX))
+    lo, hi = jax.lax.fori_loop(0, _TILT_STEPS, body, (lo, hi))
+    lam = jnp.where(rho <= 0.0, _TILT_MAX, jnp.exp(0.5 * (lo + hi)))
+    ok = (1.0 - miss > m0) & (rho < RHO_MAX)
+    return jnp.where(ok, lam, 0.0)
 
 
 def vote_gain_reference(rho: float, c: float, n: int = 200001) -> float:
@@ -138,6 +208,29 @@ def vote_gain_reference(rho: float, c: float, n: int = 200001) -> float:
     v = 1.0 - np.abs((x - qx) * (1.0 - c)) / np.abs(qx * c)
     phi = np.exp(-0.5 * (d / sig) ** 2) / (sig * _SQRT_2PI)
     return float(np.trapezoid(v * phi, d)) - m0
+
+
+def vote_tilt_reference(rho: float, c: float) -> float:
+    """:func:`vote_tilt` the plain way, for tests: the tilted mean of the H0 density of
+    v (1/(1+a) on (0, 1-a], 2/(1+a) on (1-a, 1], a = (1-c)/(1+c)) by the midpoint
+    rule on 400000 points, set equal to E1[v] from :func:`vote_gain_reference`, solved
+    by brentq in ln lambda."""
+    from scipy.optimize import brentq
+
+    m0 = float(h0_v_moments(c)[0])
+    e1 = m0 + vote_gain_reference(rho, c)
+    if not e1 > m0:
+        return 0.0
+    a = (1.0 - c) / (1.0 + c)
+    n = 400000
+    v = (np.arange(n) + 0.5) / n
+    dens = np.where(v <= 1.0 - a, 1.0, 2.0) / (1.0 + a)
+
+    def tilted_mean(lam):
+        e = np.exp(lam * (v - 1.0)) * dens
+        return float(np.sum(v * e) / np.sum(e))
+
+    return float(math.exp(brentq(lambda y: tilted_mean(math.exp(y)) - e1, -20.0, 12.0, xtol=1e-13)))
 
 
 def row_norms(maps, rows, n_coef: int) -> np.ndarray:
@@ -175,16 +268,25 @@ def noise_scale(u, faces) -> float:
     return float(np.median(r) / 0.6744897501960817)
 
 
-@jax.jit
-def reliability_weights(coeffs, norms, s, c):
-    """omega = g(rho) / Var0(v), rho = s ||B_k|| / (c |u'_k|) (0 where |u'| = 0).
+WEIGHTINGS = ("tilt", "deflection")
 
-    ``coeffs``, ``norms`` (K, n_coef); ``s`` scalar; ``c`` broadcastable."""
+
+@functools.partial(jax.jit, static_argnames=("weighting",))
+def reliability_weights(coeffs, norms, s, c, weighting="tilt"):
+    """The weights of D_W at rho = s ||B_k|| / (c |u'_k|) (0 where |u'| = 0):
+    ``"tilt"`` (default) :func:`vote_tilt`, the Chernoff-optimal weight for the
+    far tail; ``"deflection"`` g(rho) / Var0(v), the weight that maximises
+    (E1 D - E0 D) / sd0 D. ``coeffs``, ``norms`` (K, n_coef); ``s`` scalar;
+    ``c`` broadcastable."""
     a = jnp.abs(_f64(coeffs))
     c = jnp.broadcast_to(_f64(c), a.shape)
     rho = _f64(s) * _f64(norms) / jnp.where(a > 0, c * a, 1.0)
     rho = jnp.where(a > 0, rho, RHO_MAX)
-    return vote_gain(rho, c) / h0_v_moments(c)[1]
+    if weighting == "tilt":
+        return vote_tilt(rho, c)
+    if weighting == "deflection":
+        return vote_gain(rho, c) / h0_v_moments(c)[1]
+    raise ValueError(f"weighting must be one of {WEIGHTINGS}, got {weighting!r}")
 
 
 class WeightedStats(NamedTuple):

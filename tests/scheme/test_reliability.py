@@ -31,14 +31,29 @@ def test_vote_gain_matches_the_reference(c):
     assert float(R.vote_gain(R.RHO_MAX, c)) == 0.0
 
 
+@pytest.mark.parametrize("c", [0.01, 0.05])
+def test_vote_tilt_matches_the_reference(c):
+    rhos = [0.01, 0.1, 0.3, 0.7, 1.0]
+    got = np.asarray(R.vote_tilt(jnp.asarray(rhos), c))
+    ref = np.array([R.vote_tilt_reference(r, c) for r in rhos])
+    np.testing.assert_allclose(got, ref, rtol=1e-3)
+    # the deflection weight near the H0 mean, ~ 1 / E1[1 - v] for a reliable vote
+    var0 = float(h0_v_moments(c)[1])
+    assert got[-1] == pytest.approx(float(R.vote_gain(1.0, c)) / var0, rel=2e-3)
+    assert float(R.vote_tilt(R.RHO_MAX, c)) == 0.0 and float(R.vote_tilt(0.0, c)) == 1e8
+
+
 def test_weights_are_the_linear_optimal_ones():
     coeffs = np.array([[0.0, 0.02, -0.05, 0.1]])
     norms = np.array([[1.0, 0.1, 0.1, 0.0]])
-    om = np.asarray(R.reliability_weights(coeffs, norms, 1e-3, 0.01))
+    om = np.asarray(R.reliability_weights(coeffs, norms, 1e-3, 0.01, weighting="deflection"))
     rho = 1e-3 * norms[0, 1:] / (0.01 * np.abs(coeffs[0, 1:]))
     want = np.asarray(R.vote_gain(rho, 0.01)) / float(h0_v_moments(0.01)[1])
     assert om[0, 0] == 0.0  # |u'| = 0: no vote
     np.testing.assert_allclose(om[0, 1:], want, rtol=1e-14)
+    tilt = np.asarray(R.reliability_weights(coeffs, norms, 1e-3, 0.01))
+    np.testing.assert_allclose(tilt[0, 1:], np.asarray(R.vote_tilt(rho, 0.01)), rtol=1e-14)
+    assert tilt[0, 0] == 0.0
 
 
 def test_noise_scale_recovers_iid_noise_on_a_smooth_field():
