@@ -94,22 +94,36 @@ def median(xs):
     return statistics.median(xs) if xs else None
 
 
+def _source(spec: str, default_label: str) -> tuple[str, Path]:
+    label, sep, folder = spec.partition("=")
+    return (label, Path(folder).resolve()) if sep else (default_label, Path(spec).resolve())
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--reps", type=int, default=3, help="runs of each command in each state")
     ap.add_argument("--label", default="current", help="name of this set of results")
-    ap.add_argument("--src", default=str(REPO), help="folder holding the jaxmark to measure")
+    ap.add_argument(
+        "--src", action="append",
+        help="folder holding the jaxmark to measure (default this checkout); LABEL=DIR, "
+        "repeated, measures several, interleaved run by run so that they share the load",
+    )  # fmt: skip
     ap.add_argument("--only", default=",".join(SCENARIOS), help="scenarios, comma-separated")
     ap.add_argument("--out", default=str(HERE / "results" / "cold_start.json"))
     ap.add_argument(
         "--markdown-only", action="store_true", help="only rewrite the .md from the .json"
     )
+    ap.add_argument("--notes", help="what the figures say: kept in the .json, shown in the .md")
     args = ap.parse_args()
+    out = Path(args.out)
     if args.markdown_only:
-        out = Path(args.out)
-        out.with_suffix(".md").write_text(markdown(json.loads(out.read_text())))
+        data = json.loads(out.read_text())
+        if args.notes:
+            data["notes"] = args.notes
+            out.write_text(json.dumps(data, indent=1) + "\n")
+        out.with_suffix(".md").write_text(markdown(data))
         return
-    src = Path(args.src).resolve()
+    sources = [_source(spec, args.label) for spec in (args.src or [str(REPO)])]
     only = [s.strip() for s in args.only.split(",") if s.strip()]
     for s in only:
         if s not in SCENARIOS:
@@ -119,39 +133,44 @@ def main() -> None:
         raise SystemExit(f"{bunny} not found")
 
     py = [sys.executable]
-    base_env = {k: v for k, v in os.environ.items() if not k.startswith(("JAX", "XLA"))}
-    base_env["PYTHONPATH"] = str(src)
-    probe = subprocess.run(
-        [*py, "-c", "import jaxmark, sys; print(jaxmark.__file__)"],
-        env={**base_env, "JAXMARK_CACHE_DIR": "off"}, cwd=src, capture_output=True, text=True,
-    )  # fmt: skip
-    assert probe.returncode == 0, probe.stderr
-    help_text = subprocess.run(
-        [*py, "-m", "jaxmark", "detect", "--help"],
-        env={**base_env, "JAXMARK_CACHE_DIR": "off"}, cwd=src, capture_output=True, text=True,
-    ).stdout  # fmt: skip
-    timings_flag = ["--timings"] if "--timings" in help_text else []
-    print(f"measuring {probe.stdout.strip()} (--timings: {bool(timings_flag)})")
+    clean = {k: v for k, v in os.environ.items() if not k.startswith(("JAX", "XLA"))}
+    envs, timing_flags = {}, {}
+    for label, src in sources:
+        envs[label] = {**clean, "PYTHONPATH": str(src)}
+        probe = subprocess.run(
+            [*py, "-c", "import jaxmark, sys; print(jaxmark.__file__)"],
+            env={**envs[label], "JAXMARK_CACHE_DIR": "off"}, cwd=src, capture_output=True,
+            text=True,
+        )  # fmt: skip
+        assert probe.returncode == 0, probe.stderr
+        help_text = subprocess.run(
+            [*py, "-m", "jaxmark", "detect", "--help"],
+            env={**envs[label], "JAXMARK_CACHE_DIR": "off"}, cwd=src, capture_output=True,
+            text=True,
+        ).stdout  # fmt: skip
+        timing_flags[label] = ["--timings"] if "--timings" in help_text else []
+        print(f"{label}: {probe.stdout.strip()} (--timings: {bool(timing_flags[label])})")
 
-    records = []
+    records = {label: [] for label, _ in sources}
     with tempfile.TemporaryDirectory(prefix="jaxmark-cold-") as tmp:
         tmp = Path(tmp)
         blob = tmp / "blob.obj"
         subprocess.run(
             [*py, "-c", "import sys, jaxmark; v, f = jaxmark.bumpy_blob(subdivisions=5); "
              "jaxmark.save_mesh(jaxmark.Mesh(vertices=v, faces=f), sys.argv[1])", str(blob)],
-            env={**base_env, "JAXMARK_CACHE_DIR": "off"}, cwd=src, check=True,
+            env={**envs[sources[0][0]], "JAXMARK_CACHE_DIR": "off"}, cwd=sources[0][1],
+            check=True,
         )  # fmt: skip
         jm = [*py, "-m", "jaxmark"]
         key = ["--key", KEY]
         commands = {
             "embed-blob": [*jm, "embed", str(blob), str(tmp / "blob-marked.obj"), *key,
-                           "--overwrite", *timings_flag],
-            "detect-blob": [*jm, "detect", str(tmp / "blob-marked.obj"), *key, *timings_flag],
+                           "--overwrite"],
+            "detect-blob": [*jm, "detect", str(tmp / "blob-marked.obj"), *key],
             "embed-bunny": [*jm, "embed", str(bunny), str(tmp / "bunny-marked.obj"), *key,
-                            "--overwrite", *timings_flag],
-            "detect-bunny": [*jm, "detect", str(bunny), *key, *timings_flag],
-            "demo": [*jm, "demo", *timings_flag],
+                            "--overwrite"],
+            "detect-bunny": [*jm, "detect", str(bunny), *key],
+            "demo": [*jm, "demo"],
             "imports": None,
         }  # fmt: skip
         if "detect-blob" in only and "embed-blob" not in only:
@@ -161,60 +180,58 @@ def main() -> None:
                 for what, code in (("import jaxmark.cli", "import jaxmark.cli"),
                                    ("import jax", "import jax"), ("python", "pass")):  # fmt: skip
                     for rep in range(args.reps):
-                        env = {**base_env, "JAXMARK_CACHE_DIR": str(tmp / "cache-imports")}
-                        r = run([*py, "-c", code], env, src)
-                        records.append(
-                            {
-                                "scenario": f"imports: {what}",
-                                "cache": "-",
-                                "rep": rep,
-                                "command": f'python -c "{code}"',
-                                **r,
-                            }
-                        )
-                    print(f"{what}: {records[-1]['wall_s']:.2f} s")
+                        for label, src in sources:
+                            env = {**envs[label], "JAXMARK_CACHE_DIR": str(tmp / "cache-imports")}
+                            r = run([*py, "-c", code], env, src)
+                            records[label].append({
+                                "scenario": f"imports: {what}", "cache": "-", "rep": rep,
+                                "command": f'python -c "{code}"', **r,
+                            })  # fmt: skip
+                            print(f"{label} {what}: {r['wall_s']:.2f} s")
                 continue
-            cmd = commands[name]
             shown = " ".join(
                 ["python -m jaxmark", *(Path(c).name if c.startswith(str(tmp)) else c
-                                        for c in cmd[3:])]
+                                        for c in commands[name][3:])]
             ).replace(str(SHARED) + "/", "")  # fmt: skip
-            cache = None
+            cache = {}
             for state in ("cold", "warm"):
                 for rep in range(args.reps):
-                    if state == "cold":
-                        cache = tmp / f"cache-{name}-{rep}"  # a new, empty folder
-                    env = {**base_env, "JAXMARK_CACHE_DIR": str(cache)}
-                    r = run(cmd, env, src)
-                    r["cache_entries_after"] = len(list(cache.glob("*"))) if cache.exists() else 0
-                    records.append({"scenario": name, "cache": state, "rep": rep,
-                                    "command": shown, **r})  # fmt: skip
-                    t = r["timings"] or {}
-                    print(
-                        f"{name} {state} {rep}: {r['wall_s']:.2f} s "
-                        f"(load {r['load_average_before'][0]:.1f}) "
-                        f"{json.dumps(t.get('phases', {}))} | {r['stdout'][-1][:90]}"
-                    )
+                    for label, src in sources:
+                        if state == "cold":  # a new, empty folder
+                            cache[label] = tmp / f"cache-{label}-{name}-{rep}"
+                        env = {**envs[label], "JAXMARK_CACHE_DIR": str(cache[label])}
+                        r = run([*commands[name], *timing_flags[label]], env, src)
+                        r["cache_entries_after"] = (
+                            len(list(cache[label].glob("*"))) if cache[label].exists() else 0
+                        )
+                        records[label].append({"scenario": name, "cache": state, "rep": rep,
+                                               "command": shown, **r})  # fmt: skip
+                        t = r["timings"] or {}
+                        print(
+                            f"{label} {name} {state} {rep}: {r['wall_s']:.2f} s "
+                            f"(load {r['load_average_before'][0]:.1f}) "
+                            f"{json.dumps(t.get('phases', {}))} | {r['stdout'][-1][:90]}"
+                        )
 
-    run_record = {
-        "label": args.label,
-        "src": str(src),
-        "commit": git_commit(src),
-        "reps": args.reps,
-        "machine": {
-            "cpu": cpu_model(),
-            "cores": os.cpu_count(),
-            "python": sys.version.split()[0],
-            "platform": platform.platform(),
-        },
-        "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
-        "command": " ".join(["python", "benchmarks/bench_cold_start.py", *sys.argv[1:]]),
-        "records": records,
-    }
-    out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     data = json.loads(out.read_text()) if out.exists() else {"runs": {}}
-    data["runs"][args.label] = run_record
+    for label, src in sources:
+        data["runs"][label] = {
+            "label": label,
+            "src": str(src),
+            "commit": git_commit(src),
+            "reps": args.reps,
+            "interleaved_with": [other for other, _ in sources if other != label],
+            "machine": {
+                "cpu": cpu_model(),
+                "cores": os.cpu_count(),
+                "python": sys.version.split()[0],
+                "platform": platform.platform(),
+            },
+            "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
+            "command": " ".join(["python", "benchmarks/bench_cold_start.py", *sys.argv[1:]]),
+            "records": records[label],
+        }
     out.write_text(json.dumps(data, indent=1) + "\n")
     out.with_suffix(".md").write_text(markdown(data))
     print(markdown(data))
@@ -291,11 +308,18 @@ def markdown(data: dict) -> str:
         "figure, lowest before and highest after the runs of a row (a shared 2-core "
         "machine).\n"
     ]
+    if data.get("notes"):
+        parts.append("\n" + data["notes"].strip() + "\n")
     for label, run_record in data["runs"].items():
         m = run_record["machine"]
         parts.append(
             f"\n## {label}\n\ncommit {run_record['commit'][:10]}, {run_record['date']}, "
-            f"{m['cores']} cores ({m['cpu']}), Python {m['python']}; `{run_record['command']}`"
+            + (
+                f"interleaved run by run with {', '.join(run_record['interleaved_with'])}, "
+                if run_record.get("interleaved_with")
+                else ""
+            )  # fmt: skip
+            + f"{m['cores']} cores ({m['cpu']}), Python {m['python']}; `{run_record['command']}`"
             "\n\n| command | cache | wall s | start s | import s | load s | work s | "
             "(trace / lower / compile s, compiles) | save s | load avg | same result |\n"
             "|---|---|---:|---:|---:|---:|---:|---|---:|---|---|\n"
