@@ -39,13 +39,40 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 __all__ = ["cartesian_to_jacobi", "du_direction", "jacobi_to_cartesian"]
 
 _TWO_PI = 2.0 * jnp.pi
 
 
-@jax.jit
+#: Concrete point arrays are padded to one of a few lengths (see :func:`bucket_size`).
+_MIN_BUCKET = 1024
+#: From this many points on, XLA:CPU splits the kernel's loops across threads, and an odd
+#: count then runs scalar loops (not vectorized ones), whose roundings differ from the
+#: vectorized loops' in the last bit for about 1% of the points. Measured with jaxlib 0.10.2
+#: on a 2-core x86-64 machine: the split starts at 10,923 points (3 x 10,923 > 2^15 inputs).
+_SPLIT_MIN = 10_923
+#: What the padding rows hold: a point off the focal disc and the axis (finite everywhere).
+_PAD_POINT = (1.0, 0.0, 0.0)
+
+
+def bucket_size(n: int) -> int:
+    """The padded length of ``n`` points, in the same class of XLA:CPU loops as ``n``.
+
+    An even count, or an odd one under ``_SPLIT_MIN``, goes to the next power of two (at
+    least ``_MIN_BUCKET``): the vectorized loops. An odd count from ``_SPLIT_MIN`` on goes
+    to the next ``2^k - 1``: the split, scalar loops. So the padded kernel computes every
+    point with the same instructions as the unpadded one did (bit-identical; checked for
+    counts from 1,000 to 250,000 on the 2-core machine), and there are at most two
+    compiled shapes for each doubling of the count.
+    """
+    n = int(n)
+    if n % 2 and n >= _SPLIT_MIN:
+        return (1 << n.bit_length()) - 1  # the smallest 2^k - 1 >= n (n odd)
+    return max(_MIN_BUCKET, 1 << max(n - 1, 0).bit_length())
+
+
 def cartesian_to_jacobi(xyz: jax.Array, eps: float) -> tuple[jax.Array, jax.Array, jax.Array]:
     """Cartesian points to Jacobi ellipsoidal coordinates (eqs 8-10, stable form).
 
@@ -56,7 +83,33 @@ def cartesian_to_jacobi(xyz: jax.Array, eps: float) -> tuple[jax.Array, jax.Arra
     Returns:
         ``(lam, phi, u)``, each of shape ``(...)``: ``lam`` in ``[0, 2 pi)``, ``phi`` in
         ``[-pi/2, pi/2]`` (``phi >= 0`` on the focal disc), ``u >= 0``.
+
+    Concrete points (not traced) with a scalar ``eps`` go through one compiled kernel per
+    :func:`bucket_size` of their count, not one per count: they are padded with
+    ``_PAD_POINT`` and the result sliced back (the map is elementwise), so a mesh of a
+    vertex count not seen before finds the kernel in the persistent compilation cache.
+    Traced points (under ``jit``, ``grad``, ``vmap``) are not padded.
     """
+    if isinstance(xyz, jax.core.Tracer) or isinstance(eps, jax.core.Tracer) or np.ndim(eps):
+        return _cartesian_to_jacobi(xyz, eps)
+    points = np.asarray(xyz, dtype=np.float64)
+    if points.ndim < 1 or points.shape[-1] != 3 or points.size == 0:
+        return _cartesian_to_jacobi(xyz, eps)
+    shape = points.shape[:-1]
+    flat = points.reshape(-1, 3)
+    n = flat.shape[0]
+    padded = np.empty((bucket_size(n), 3))
+    padded[:n] = flat
+    padded[n:] = _PAD_POINT
+    out = _cartesian_to_jacobi(padded, eps)
+    # Sliced in NumPy and put back with device_put: slicing a jax.Array, or jnp.asarray
+    # of a NumPy array (lax.stage), would each compile a kernel per count.
+    return tuple(jax.device_put(np.asarray(a)[:n].reshape(shape)) for a in out)
+
+
+@jax.jit
+def _cartesian_to_jacobi(xyz: jax.Array, eps: float) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """The kernel of :func:`cartesian_to_jacobi` (one compilation per shape)."""
     xyz = jnp.asarray(xyz, dtype=jnp.float64)
     eps = jnp.asarray(eps, dtype=jnp.float64)
     x, y, z = xyz[..., 0], xyz[..., 1], xyz[..., 2]

@@ -256,3 +256,50 @@ def test_check_grads_cartesian_to_jacobi():
 
     check_grads(f, (pts,), order=1, modes=("fwd", "rev"))
     # (the derivatives of jacobi_to_cartesian are checked through du_direction above)
+
+
+def test_bucket_sizes():
+    from jaxmark.spheroidal.coordinates import _MIN_BUCKET, _SPLIT_MIN, bucket_size
+
+    for n in [1, 2, 3, 1000, 1024, 1025, 8193, _SPLIT_MIN - 2, _SPLIT_MIN - 1, _SPLIT_MIN,
+              _SPLIT_MIN + 1, 16383, 16384, 16385, 34834, 35947, 134345, 1_000_001]:  # fmt: skip
+        b = bucket_size(n)
+        assert b >= max(n, _MIN_BUCKET - 1)
+        assert b < 2 * max(n, _MIN_BUCKET)
+        # an odd count that XLA:CPU splits keeps an odd length, every other count an even one
+        assert b % 2 == (n % 2 if n >= _SPLIT_MIN else 0)
+        assert b & (b - 1) == 0 or (b + 1) & b == 0  # 2^k or 2^k - 1
+
+
+def test_padded_points_give_the_unpadded_kernel_bits():
+    """cartesian_to_jacobi pads concrete (n, 3) points to bucket_size(n); the result is the
+    unpadded kernel's. Bit for bit where XLA:CPU runs the same loops for both lengths (the
+    2-core CI machine: every count checked there); within an ulp on any machine."""
+    from jaxmark.spheroidal.coordinates import _cartesian_to_jacobi
+
+    rng = np.random.default_rng(11)
+    for n in (5, 1002, 4097, 10921, 10923, 35947):
+        p = rng.normal(size=(n, 3)) * rng.uniform(0.2, 2.0, size=(n, 1))
+        p[: n // 10, 2] = 0.0  # the focal plane and disc
+        want = [np.asarray(a) for a in _cartesian_to_jacobi(p, 0.7)]
+        got = cartesian_to_jacobi(p, 0.7)
+        for g, w in zip(got, want, strict=True):
+            assert isinstance(g, jax.Array) and g.shape == (n,) and g.dtype == jnp.float64
+            np.testing.assert_array_max_ulp(np.asarray(g), w, maxulp=1)
+            if n < 8192:  # one loop, not split across threads, on any machine
+                assert np.asarray(g).tobytes() == w.tobytes()
+
+
+def test_counts_in_one_bucket_share_one_compilation():
+    from jaxmark.spheroidal.coordinates import _cartesian_to_jacobi
+
+    rng = np.random.default_rng(12)
+    cartesian_to_jacobi(rng.normal(size=(1500, 3)), 0.7)
+    before = _cartesian_to_jacobi._cache_size()
+    for n in (1400, 1600, 2000, 1026):  # all padded to 2048
+        lam, phi, u = cartesian_to_jacobi(rng.normal(size=(n, 3)), 0.7)
+        assert lam.shape == (n,)
+    assert _cartesian_to_jacobi._cache_size() == before
+    # traced points are not padded
+    lam = jax.jit(lambda p: cartesian_to_jacobi(p, 0.7)[0])(jnp.ones((7, 3)))
+    assert lam.shape == (7,)
