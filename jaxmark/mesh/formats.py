@@ -13,8 +13,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import trimesh
 
+# trimesh (0.7 s to import) is imported by the functions that use it, so that
+# importing the Mesh type or the scheme does not load it.
 from jaxmark.mesh.errors import MeshError
 
 __all__ = [
@@ -71,6 +72,8 @@ def is_placeholder_material(material: Any) -> bool:
     """
     if material is None:
         return True
+    import trimesh
+
     if type(material) is trimesh.visual.material.SimpleMaterial:
         return vars(material).get("_name") is None and not getattr(material, "kwargs", None)
     if type(material) is trimesh.visual.material.PBRMaterial:
@@ -84,4 +87,6 @@ def is_placeholder_material(material: Any) -> bool:
 
 def material_or_blank(material: Any) -> Any:
     # TextureVisuals(material=None) makes a placeholder image, which needs Pillow.
+    import trimesh
+
     return trimesh.visual.material.PBRMaterial() if material is None else material

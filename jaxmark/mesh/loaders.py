@@ -15,8 +15,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import trimesh
 
+# trimesh (0.7 s to import) is imported by the functions that use it, so that
+# importing the Mesh type or the scheme does not load it.
 from jaxmark.mesh.errors import MeshError, one_line, warn_io
 from jaxmark.mesh.fixups import check_obj, with_ply_attributes
 from jaxmark.mesh.formats import format_of, is_placeholder_material, material_or_blank
@@ -48,6 +49,8 @@ def load_mesh(path: str | os.PathLike[str]) -> Mesh:
             reads as empty), NaN/Inf coordinates, negative or out-of-range indices, or
             degenerate faces.
     """
+    import trimesh
+
     path = Path(path)
     if not path.exists():
         raise MeshError(f"{path}: no such file")
@@ -120,6 +123,8 @@ def _no_faces_message(geometry: Any, fmt: str) -> str:
 
 
 def _single_geometry(scene: Any, path: Path, fmt: str) -> tuple[Any, np.ndarray]:
+    import trimesh
+
     placed = _geometry_nodes(scene)
     meshes = [(g, t) for g, t in placed if isinstance(g, trimesh.Trimesh) and len(g.faces)]
     if not meshes:
@@ -150,6 +155,8 @@ def _single_geometry(scene: Any, path: Path, fmt: str) -> tuple[Any, np.ndarray]
 
 def _merge_groups(groups: list[Any]) -> Any:
     """One trimesh.Trimesh from face groups over the same vertices (OBJ split by material)."""
+    import trimesh
+
     first = groups[0]
     n = len(first.vertices)
     faces = np.concatenate([np.asarray(g.faces) for g in groups])
@@ -179,6 +186,8 @@ def _merge_groups(groups: list[Any]) -> Any:
 
 
 def _mesh_from_trimesh(tmesh: Any, transform: np.ndarray, fmt: str) -> Mesh:
+    import trimesh
+
     vertices = np.array(tmesh.vertices, dtype=np.float64)
     normals = None
     if "vertex_normals" in tmesh._cache:  # only present when the file stored normals

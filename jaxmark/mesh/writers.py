@@ -14,8 +14,9 @@ import re
 from pathlib import Path
 
 import numpy as np
-import trimesh
 
+# trimesh (0.7 s to import) is imported by the functions that use it, so that
+# importing the Mesh type or the scheme does not load it.
 from jaxmark.mesh.atomic import atomic_write
 from jaxmark.mesh.errors import MeshError, one_line, warn_io
 from jaxmark.mesh.formats import PLY_TYPES, format_of, material_or_blank
@@ -131,6 +132,8 @@ def _warn_dropped(mesh: Mesh, path: Path, fmt: str, keeps: tuple[str, ...]) -> N
 
 def _vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """(n, 3) unit vertex normals of the current surface (zero at unreferenced vertices)."""
+    import trimesh
+
     return np.array(trimesh.Trimesh(vertices, faces, process=False).vertex_normals, np.float64)
 
 
@@ -289,11 +292,15 @@ def _ply_bytes(mesh: Mesh, normals: np.ndarray | None, ascii_: bool) -> bytes:
 
 
 def _stl_bytes(mesh: Mesh) -> bytes:
+    import trimesh
+
     tmesh = trimesh.Trimesh(mesh.vertices, mesh.faces, process=False)
     return tmesh.export(file_type="stl")
 
 
 def _glb_bytes(mesh: Mesh, normals: np.ndarray | None, path: Path) -> bytes:
+    import trimesh
+
     attrs = mesh.attributes
     _warn_dropped(mesh, path, "GLB", keeps=("vertex normals", "vertex colours", "UVs", "material"))
     tmesh = trimesh.Trimesh(mesh.vertices, mesh.faces, process=False, vertex_normals=normals)

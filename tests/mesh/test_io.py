@@ -10,6 +10,8 @@ from __future__ import annotations
 import dataclasses
 import os
 import re
+import subprocess
+import sys
 import warnings
 from pathlib import Path
 
@@ -603,3 +605,21 @@ def test_io_facade_re_exports_the_modules():
 
     assert io.Mesh is Mesh and io.load_mesh is load_mesh and io.save_mesh is save_mesh
     assert all(hasattr(io, name) for name in io.__all__)
+
+
+def test_trimesh_is_imported_only_to_read_or_write_a_file(tmp_path):
+    """The Mesh type, the scheme and the io façade do not load trimesh (0.7 s); a load does."""
+    code = (
+        "import sys, numpy as np, jaxmark.scheme.watermark, jaxmark.mesh.io, jaxmark.batch\n"
+        "from jaxmark import Mesh, detect, load_mesh, save_mesh\n"
+        "m = Mesh(vertices=np.eye(3), faces=[[0, 1, 2]])\n"
+        "before = 'trimesh' in sys.modules\n"
+        "save_mesh(m, sys.argv[1]); load_mesh(sys.argv[1])\n"
+        "print(before, 'trimesh' in sys.modules)\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code, str(tmp_path / "t.obj")], capture_output=True, text=True,
+        timeout=120, env={**os.environ, "JAXMARK_CACHE_DIR": "off"},
+    )  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["False", "True"]
