@@ -40,7 +40,7 @@ def coeffs_with(an, frame, patches, x, p, frames=None):
     c = np.zeros((len(patches), n_coefs(p.n_high)))
     for k, q in enumerate(patches):
         fr = q.frame if frames is None else frames[k]
-        c[k, an.rows] = patch_coefficients(y[an.faces[q.faces]], fr, p.n_high, p.taper, p.eps)
+        c[k, an.rows] = patch_coefficients(y[an.faces[q.faces]], fr, p.n_high, p.taper)
     return c
 
 

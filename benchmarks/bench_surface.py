@@ -44,10 +44,13 @@ def load(name):
     return zoo_mesh(name)
 
 
-def run_one(name, v, f, analysis, key, wrong_keys=1):
+def run_one(name, v, f, analysis, key, wrong_keys=1, strength=None):
     params = jaxmark.Params(analysis=analysis)
+    if strength is not None:
+        params = params.replace(strength=strength)
     mesh = jaxmark.Mesh(vertices=v, faces=f)
-    rec = {"mesh": name, "analysis": analysis, "key": key, "vertices": len(v)}
+    rec = {"mesh": name, "analysis": analysis, "key": key, "vertices": len(v),
+           "strength": params.strength}  # fmt: skip
     t = time.perf_counter()
     try:
         marked, trace = jaxmark.embed(mesh, key, params, return_trace=True)
@@ -78,16 +81,20 @@ def run_one(name, v, f, analysis, key, wrong_keys=1):
 
 
 def table(records):
-    head = "| mesh | analysis | n | iters | MRMS | D_L | wrong key | " + " | ".join(ATTACKS) + " |"
-    lines = [head, "|" + "---|" * (7 + len(ATTACKS))]
+    head = (
+        "| mesh | analysis | c | n | iters | MRMS | D_L | wrong key | " + " | ".join(ATTACKS) + " |"
+    )
+    lines = [head, "|" + "---|" * (8 + len(ATTACKS))]
     for r in records:
         if "error" in r:
-            lines.append(f"| {r['mesh']} | {r['analysis']} | {r['vertices']} | failed: "
+            lines.append(f"| {r['mesh']} | {r['analysis']} | {r.get('strength', '')} | "
+                         f"{r['vertices']} | failed: "
                          f"{r['error'][:70]} |" + " |" * (3 + len(ATTACKS)))  # fmt: skip
             continue
         att = [f"{r[a]['d_low']:.3f}" if "d_low" in r[a] else "error" for a in ATTACKS]
         lines.append(
-            f"| {r['mesh']} | {r['analysis']} | {r['vertices']} | {r['iterations']} | "
+            f"| {r['mesh']} | {r['analysis']} | {r.get('strength', '')} | {r['vertices']} | "
+            f"{r['iterations']} | "
             f"{r['mrms']:.2e} | {r['d_low']:.4f} | {r['d_low_wrong_key']:.3f} | "
             + " | ".join(att)
             + " |"
@@ -103,8 +110,10 @@ def main():
     ap.add_argument("--out", default=str(OUT))
     ap.add_argument("--wrong-keys", type=int, default=1, help="wrong keys per embedding (H0)")
     ap.add_argument("--attacks", default=",".join(ATTACKS), help="presets, comma-separated")
+    ap.add_argument("--strength", type=float, help="c (default: the analysis's default)")
+    ap.add_argument("--first-key", type=int, default=0, help="keys 'bench key K', K from this")
     args = ap.parse_args()
-    ATTACKS[:] = args.attacks.split(",")
+    ATTACKS[:] = [a for a in args.attacks.split(",") if a]
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     records = []
@@ -114,8 +123,9 @@ def main():
             print(f"skip {name}: not available")
             continue
         for analysis in args.analyses.split(","):
-            for k in range(args.keys):
-                rec = run_one(name, *mesh, analysis, f"bench key {k}", args.wrong_keys)
+            for k in range(args.first_key, args.first_key + args.keys):
+                rec = run_one(name, *mesh, analysis, f"bench key {k}", args.wrong_keys,
+                              args.strength)  # fmt: skip
                 rec["load_average"] = os.getloadavg()[0]
                 records.append(rec)
                 print(json.dumps(rec), flush=True)

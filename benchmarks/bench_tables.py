@@ -142,6 +142,7 @@ def main(argv=None) -> int:
     ap.add_argument("--shared", default=str(SHARED), help="folder of the reference meshes")
     ap.add_argument("--meshes", default=PAPER_MESHES, help="file names in --shared")
     ap.add_argument("--attacks", default="paper")
+    ap.add_argument("--analysis", default="smoothed", help="Params.analysis: smoothed or surface")
     ap.add_argument("--trials", type=int, default=10)
     ap.add_argument("--wrong-keys", type=int, default=10)
     ap.add_argument("--h0-sequences", type=int, default=1000)
@@ -180,7 +181,7 @@ def main(argv=None) -> int:
     strengths = tuple(float(x) for x in args.strengths.split(","))
     attacks = resolve_attacks(args.attacks)
     settings = Settings(
-        params=Params(),
+        params=Params(analysis=args.analysis),
         wrong_keys=args.wrong_keys,
         h0_sequences=args.h0_sequences,
         mrms_samples=args.mrms_samples,

@@ -80,7 +80,7 @@ def test_patch_map_matches_finite_differences(analysed):
     q = a.patches[0]
     lam, phi, u = a.jacobi
     dirs = np.asarray(du_direction(lam, phi, u, p.eps))
-    m = patch_map(a.normalized, an.faces, q.faces, dirs, q.frame, p.n_high, p.taper, p.eps)
+    m = patch_map(a.normalized, an.faces, q.faces, dirs, q.frame, p.n_high, p.taper)
     y, f = a.normalized, an.faces
     rng = np.random.default_rng(1)
     for col in rng.choice(len(m.columns), 3, replace=False):
@@ -89,7 +89,7 @@ def test_patch_map_matches_finite_differences(analysed):
         for sgn in (1, -1):
             yy = y.copy()
             yy[i] += sgn * h * dirs[i]
-            ys.append(patch_coefficients(yy[f[q.faces]], q.frame, p.n_high, p.taper, p.eps))
+            ys.append(patch_coefficients(yy[f[q.faces]], q.frame, p.n_high, p.taper))
         fd = (ys[0] - ys[1]) / (2 * h)
         np.testing.assert_allclose(m.matrix[:, col], fd, atol=1e-6 * np.abs(fd).max())
 
@@ -205,3 +205,21 @@ def test_embedding_converges_on_a_torus():
     assert trace.d_low[-1] >= 0.999
     assert metrics.mrms(v, f, np.asarray(marked.vertices), f) <= 1.5e-4
     assert jaxmark.detect(marked, "torus test", p).watermarked
+
+
+def test_embedding_converges_on_a_relief_plate():
+    """A thin height field, 4k vertices: with the spheroidal height u as the analysed
+    function (the plate lies in the reference spheroid's equatorial plane, where u
+    is even in the normal coordinate) the loop stopped at D_L 0.824 after 12
+    iterations and embedding was refused; with the height along the patch normal
+    it takes 2 iterations, MRMS 3.0e-5."""
+    from jaxmark import metrics
+
+    v, f = zoo_mesh("plate", n=4000)
+    p = jaxmark.Params(analysis="surface", n_patches=4, n_high=8)
+    mesh = jaxmark.Mesh(vertices=v, faces=f)
+    marked, trace = jaxmark.embed(mesh, "plate test", p, return_trace=True)
+    assert len(trace.d_low) - 1 <= 4
+    assert trace.d_low[-1] >= 0.999
+    assert metrics.mrms(v, f, np.asarray(marked.vertices), f) <= 1e-4
+    assert jaxmark.detect(marked, "plate test", p).watermarked

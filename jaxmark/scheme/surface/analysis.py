@@ -204,8 +204,7 @@ class SurfaceAnalyzer:
         y, f = pr.normalized, self.faces
         coeffs = np.zeros((len(patches), n_coefs(p.n_high)))
         for k, q in enumerate(patches):
-            coeffs[k, self.rows] = patch_coefficients(y[f[q.faces]], q.frame, p.n_high, p.taper,
-                                                      p.eps)  # fmt: skip
+            coeffs[k, self.rows] = patch_coefficients(y[f[q.faces]], q.frame, p.n_high, p.taper)
         a = SurfaceAnalysis(
             frame=pr.frame,
             patch_ids=np.array([q.candidate for q in patches], dtype=np.int64),
@@ -232,8 +231,8 @@ class SurfaceAnalyzer:
         through the quadrature (the frame held) and through the patch frame, which
         follows the surface (:func:`~jaxmark.scheme.surface.layout.frame_of_surface`)."""
         p, f = self.params, self.faces
-        direct = patch_map(y, f, q.faces, dirs, q.frame, p.n_high, p.taper, p.eps)
-        g = frame_sensitivity(y[f[q.faces]], q.frame, p.n_high, p.taper, p.eps)  # (r, 13)
+        direct = patch_map(y, f, q.faces, dirs, q.frame, p.n_high, p.taper)
+        g = frame_sensitivity(y[f[q.faces]], q.frame, p.n_high, p.taper)  # (r, 13)
         sets = [padded_corners(y, f, idx) for idx in q.frame.support]
         jacs = frame_jacobian(
             *[(jnp.asarray(t), jnp.asarray(m)) for t, m, _ in sets],

@@ -7,7 +7,15 @@ integral over the patch, computed on the actual triangles of the ORIGINAL
 (normalized) surface with a 7-point degree-5 rule per face, every quantity
 evaluated at each quadrature point p from its own position:
 
-* u(p): the spheroidal height of p (eq. 28), not an interpolation of vertex values;
+* u(p): the height of p over the patch's tangent plane, (p - c) . nu, from p's
+  own position, not an interpolation of vertex values. The paper analyses the
+  spheroidal height of eq. 28; on the surface that is even in the distance
+  from the spheroid's equatorial plane, so a thin plate lying in it hardly
+  changes u when moved along its normal (median |du/dz| 0.06 against |du/dx|
+  0.84), and wherever the surface is steep to the spheroid u follows the
+  normal displacement weakly. The height along the patch normal follows every
+  normal displacement with gain n . nu, about 1, whatever the patch's place and
+  orientation (the reasons and figures: ``docs/design.md``);
 * (X, Y)(p): the chart of :mod:`jaxmark.scheme.charts`, and the chart's area
   element at p, the signed area of the image of the face's tangent plane
   (two forward-mode derivatives of the chart along the face's edges);
@@ -42,14 +50,13 @@ from jaxmark.scheme.sampling import (
 )
 from jaxmark.scheme.sampling import _point_weight as point_weight
 from jaxmark.scheme.surface.charts import chart_xy_jax
-from jaxmark.spheroidal.coordinates import cartesian_to_jacobi
 
 FACE_CHUNK = 4096
 
 
-def _point(beta, xs, frame, width, eps):
+def _point(beta, xs, frame, width):
     """At rule point beta of every face (corners xs (F, 3, 3)): the weight w (F,)
-    (chart area element * J(l) * taper, zero from l >= L_M), u (F,), the chart
+    (chart area element * J(l) * taper, zero from l >= L_M), the height u (F,), the chart
     point q (F, 2) and x = pi l / 2 L_M."""
     c, e1, e2, nu, k, radius = frame[0:3], frame[3:6], frame[6:9], frame[9:12], frame[12], frame[13]
     p = beta[0] * xs[:, 0] + beta[1] * xs[:, 1] + beta[2] * xs[:, 2]
@@ -60,7 +67,7 @@ def _point(beta, xs, frame, width, eps):
     q, j1 = jax.jvp(chart, (p,), (xs[:, 1] - xs[:, 0],))
     _, j2 = jax.jvp(chart, (p,), (xs[:, 2] - xs[:, 0],))
     area = 0.5 * (j1[:, 0] * j2[:, 1] - j1[:, 1] * j2[:, 0])
-    u = cartesian_to_jacobi(p, eps)[2]
+    u = (p - c) @ nu
     l, x, w = point_weight(q, area, 1.0, radius, width)
     return w, u, q, l, jnp.minimum(x, 0.5 * np.pi)
 
@@ -80,15 +87,14 @@ def _factors(q, l, x, n_even, n_max):
 
 
 @partial(jax.jit, static_argnums=(4, 5))
-def face_sums(xs, frame, coef, trig_col, n_max, width, eps):
+def face_sums(xs, frame, coef, trig_col, n_max, width):
     """The quadrature of one chunk of faces, reduced to four sums.
 
     Args:
         xs: (F, 3, 3) corner positions in the normalized frame (padding faces:
             all corners at one point outside the patch).
         frame: (14,) c, e1, e2, nu, k, L_M. coef, trig_col: :func:`factor_tables`.
-        n_max (static): N_H. width (static): the taper's share of L_M. eps: the
-            reference spheroid's focal distance.
+        n_max (static): N_H. width (static): the taper's share of L_M.
 
     Returns:
         (s_eu (r,), s_e (r,), s_wu (), s_w ()): sums over the quadrature points of
@@ -99,7 +105,7 @@ def face_sums(xs, frame, coef, trig_col, n_max, width, eps):
     mom = jnp.zeros((2 * n_even, 2 * n_max + 1))
     s_wu, s_w = jnp.zeros(()), jnp.zeros(())
     for k in range(len(RULE_WEIGHTS)):
-        w, u, q, l, x = _point(RULE_POINTS[k], xs, frame, width, eps)
+        w, u, q, l, x = _point(RULE_POINTS[k], xs, frame, width)
         w = w * RULE_WEIGHTS[k]
         pj, g = _factors(q, l, x, n_even, n_max)
         a = jnp.concatenate([pj * (w * u)[:, None], pj * w[:, None]], axis=1)
@@ -111,14 +117,14 @@ def face_sums(xs, frame, coef, trig_col, n_max, width, eps):
     return s_eu, s_e, s_wu, s_w
 
 
-def _face_terms(xs, frame, coef, trig_col, n_max, width, eps):
+def _face_terms(xs, frame, coef, trig_col, n_max, width):
     """Per face (not summed): (eu (F, r), e (F, r), wu (F,), w (F,))."""
     n_even = coef.shape[0]
     r = coef.shape[1]
     f_n = xs.shape[0]
     eu, e, wu, ws = jnp.zeros((f_n, r)), jnp.zeros((f_n, r)), jnp.zeros(f_n), jnp.zeros(f_n)
     for k in range(len(RULE_WEIGHTS)):
-        w, u, q, l, x = _point(RULE_POINTS[k], xs, frame, width, eps)
+        w, u, q, l, x = _point(RULE_POINTS[k], xs, frame, width)
         w = w * RULE_WEIGHTS[k]
         pj, g = _factors(q, l, x, n_even, n_max)
         basis = (pj @ coef) * g[:, trig_col]
@@ -130,13 +136,13 @@ def _face_terms(xs, frame, coef, trig_col, n_max, width, eps):
 
 
 @partial(jax.jit, static_argnums=(5, 6))
-def face_derivatives(xs, dirs, frame, coef, trig_col, n_max, width, eps):
+def face_derivatives(xs, dirs, frame, coef, trig_col, n_max, width):
     """Derivatives of :func:`_face_terms` when corner i of every face moves along
     dirs[:, i] (F, 3, 3) (the spheroidal-height direction of its vertex):
     four arrays (F, 3, r), (F, 3, r), (F, 3), (F, 3)."""
 
     def f(y):
-        return _face_terms(y, frame, coef, trig_col, n_max, width, eps)
+        return _face_terms(y, frame, coef, trig_col, n_max, width)
 
     outs = []
     for i in range(3):
@@ -164,21 +170,21 @@ def frame_vector(frame) -> np.ndarray:
     )
 
 
-def patch_coefficients(xs_all, frame, n_max: int, width: float, eps: float) -> np.ndarray:
+def patch_coefficients(xs_all, frame, n_max: int, width: float) -> np.ndarray:
     """The patch's analysed coefficients (r,) from its faces' corners (F, 3, 3),
     summed over fixed-size chunks in a fixed order (bit-reproducible)."""
     xs, n_pad = _chunks(xs_all, frame)
     coef, trig_col = (jnp.asarray(t) for t in factor_tables(n_max))
     fv = jnp.asarray(frame_vector(frame))
     parts = [
-        face_sums(jnp.asarray(xs[i : i + FACE_CHUNK]), fv, coef, trig_col, n_max, float(width), eps)
+        face_sums(jnp.asarray(xs[i : i + FACE_CHUNK]), fv, coef, trig_col, n_max, float(width))
         for i in range(0, n_pad, FACE_CHUNK)
     ]
     s_eu, s_e, s_wu, s_w = (sum(np.asarray(p[j]) for p in parts) for j in range(4))
     return (s_eu - s_e * (s_wu / s_w)) / (2 * np.pi)
 
 
-def patch_map(x, faces, patch, dirs, frame, n_max: int, width: float, eps: float) -> PatchMap:
+def patch_map(x, faces, patch, dirs, frame, n_max: int, width: float) -> PatchMap:
     """The patch's :class:`PatchMap`: the derivative of its coefficients with respect
     to the spheroidal heights of its vertices, with the patch frame held (the
     embedder's step). ``x`` (n, 3) normalized positions, ``faces`` (m, 3),
@@ -193,9 +199,9 @@ def patch_map(x, faces, patch, dirs, frame, n_max: int, width: float, eps: float
     dvals = [[], [], [], []]
     for i in range(0, n_pad, FACE_CHUNK):
         xc = jnp.asarray(xs[i : i + FACE_CHUNK])
-        terms = _face_terms_jit(xc, fv, coef, trig_col, n_max, float(width), eps)
+        terms = _face_terms_jit(xc, fv, coef, trig_col, n_max, float(width))
         ders = face_derivatives(
-            xc, jnp.asarray(ds[i : i + FACE_CHUNK]), fv, coef, trig_col, n_max, float(width), eps
+            xc, jnp.asarray(ds[i : i + FACE_CHUNK]), fv, coef, trig_col, n_max, float(width)
         )
         for j in range(4):
             vals[j].append(np.asarray(terms[j]))
@@ -219,17 +225,17 @@ _face_terms_jit = jax.jit(_face_terms, static_argnums=(4, 5))
 
 
 @partial(jax.jit, static_argnums=(4, 5))
-def _frame_jacobian(xs, frame, coef, trig_col, n_max, width, eps):
+def _frame_jacobian(xs, frame, coef, trig_col, n_max, width):
     """Forward-mode derivatives of :func:`face_sums` with respect to the first 13
     entries of ``frame`` (c, e1, e2, nu, k): four arrays (r, 13), (r, 13), (13,), (13,)."""
 
     def f(head):
-        return face_sums(xs, jnp.concatenate([head, frame[13:]]), coef, trig_col, n_max, width, eps)
+        return face_sums(xs, jnp.concatenate([head, frame[13:]]), coef, trig_col, n_max, width)
 
     return jax.jacfwd(f)(frame[:13])
 
 
-def frame_sensitivity(xs_all, frame, n_max: int, width: float, eps: float) -> np.ndarray:
+def frame_sensitivity(xs_all, frame, n_max: int, width: float) -> np.ndarray:
     """d coeffs / d (c, e1, e2, nu, k) (r, 13) of a patch from its faces' corners."""
     xs, n_pad = _chunks(xs_all, frame)
     coef, trig_col = (jnp.asarray(t) for t in factor_tables(n_max))
@@ -238,10 +244,8 @@ def frame_sensitivity(xs_all, frame, n_max: int, width: float, eps: float) -> np
     ders = None
     for i in range(0, n_pad, FACE_CHUNK):
         xc = jnp.asarray(xs[i : i + FACE_CHUNK])
-        v = [np.asarray(a) for a in face_sums(xc, fv, coef, trig_col, n_max, float(width), eps)]
-        d = [
-            np.asarray(a) for a in _frame_jacobian(xc, fv, coef, trig_col, n_max, float(width), eps)
-        ]
+        v = [np.asarray(a) for a in face_sums(xc, fv, coef, trig_col, n_max, float(width))]
+        d = [np.asarray(a) for a in _frame_jacobian(xc, fv, coef, trig_col, n_max, float(width))]
         sums = v if sums is None else [a + b for a, b in zip(sums, v, strict=True)]
         ders = d if ders is None else [a + b for a, b in zip(ders, d, strict=True)]
     s_eu, s_e, s_wu, s_w = sums
