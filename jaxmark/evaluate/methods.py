@@ -46,7 +46,7 @@ from jaxmark.evaluate.seeds import raw_key
 from jaxmark.evaluate.store import DEFAULT_METHOD
 from jaxmark.mesh.mesh_type import Mesh
 from jaxmark.scheme import watermark as scheme
-from jaxmark.scheme.analysis import Analyzer, PatchError
+from jaxmark.scheme.analysis import PatchError
 from jaxmark.scheme.batch_detection import batch_detection_ratio
 from jaxmark.scheme.embedder import ratios, strengths
 from jaxmark.scheme.h0_sequences import random_watermarks
@@ -251,7 +251,9 @@ class SpheroidalMethod:
         return marked, fields
 
     def prepare(self, vertices, faces):
-        an = Analyzer(len(vertices), np.asarray(faces), self.params)
+        # The analyzer ``params.analysis`` names, as ``detect`` uses it (the smoothed
+        # analyzer here would detect a surface-analysis mark at chance).
+        an = scheme.analyzer_for(len(vertices), np.asarray(faces), self.params)
         x = np.array(np.asarray(vertices)[an.vertices])
         return _Prepared(an, x, an.prepare(x))
 

@@ -112,6 +112,10 @@ class _Setup:
     def __init__(self, mesh: Mesh, params: Params):
         self.mesh = mesh
         self.params = params
+        if params.analysis != "smoothed":
+            raise ValueError(
+                f"the tuner differentiates the smoothed analysis only, not {params.analysis!r}"
+            )
         self.analyzer = Analyzer(mesh.n_vertices, np.asarray(mesh.faces), params)
         self.x = np.array(mesh.vertices[self.analyzer.vertices], dtype=np.float64)
         n, a = vertex_normals_areas(jnp.asarray(self.x), jnp.asarray(self.analyzer.faces))

@@ -247,6 +247,10 @@ def build_problem(
         vertices, faces = mesh.vertices, mesh.faces
     vertices = np.asarray(vertices, dtype=np.float64)
     faces = np.asarray(faces, dtype=np.int64)
+    if params.analysis != "smoothed":
+        raise ValueError(
+            f"the tuner differentiates the smoothed analysis only, not {params.analysis!r}"
+        )
     analyzer = Analyzer(len(vertices), faces, params)
     x0 = np.array(vertices[analyzer.vertices])
     key_list = list(keys) if isinstance(keys, (list, tuple)) else [keys]

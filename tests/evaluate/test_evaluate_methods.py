@@ -8,6 +8,7 @@ import shutil
 import pytest
 from eval_helpers import small_argv, small_config, stripped_records
 
+import jaxmark
 import jaxmark.evaluate.trials as trials_mod
 from jaxmark.cli import main
 from jaxmark.evaluate import EvalError, RecordStore, resolve_attacks, run_evaluation
@@ -146,3 +147,28 @@ def test_interrupted_cho_run_resumes_to_the_same_output(blob_file, tmp_path, mon
         run_evaluation(small_config(blob_file, out, methods=methods, baseline_params=other))
     with pytest.raises(EvalError, match="unknown method"):
         run_evaluation(small_config(blob_file, out, methods=("cho",)))
+
+
+def test_spheroidal_method_analyses_as_its_params_say():
+    """The harness detects with the analyzer ``Params.analysis`` names (it built the
+    smoothed one for every Params, so a surface-analysis mark read at chance)."""
+    from jaxmark.evaluate.methods import SpheroidalMethod
+    from jaxmark.mesh.zoo import zoo_mesh
+    from jaxmark.scheme.analysis import Analyzer
+    from jaxmark.scheme.surface import SurfaceAnalyzer
+
+    v, f = zoo_mesh("coarse")
+    surface = SpheroidalMethod(jaxmark.Params(analysis="surface")).prepare(v, f)
+    assert isinstance(surface.analyzer, SurfaceAnalyzer)
+    smoothed = SpheroidalMethod(jaxmark.Params()).prepare(v, f)
+    assert isinstance(smoothed.analyzer, Analyzer)
+
+
+def test_the_tuner_refuses_the_surface_analysis():
+    """The tuner's differentiable re-analysis is the smoothed one: it says so."""
+    from jaxmark.mesh.zoo import zoo_mesh
+    from jaxmark.tune.problem import build_problem
+
+    v, f = zoo_mesh("coarse")
+    with pytest.raises(ValueError, match="smoothed analysis only"):
+        build_problem((v, f), "k", jaxmark.Params(analysis="surface"))
