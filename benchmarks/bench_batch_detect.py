@@ -384,7 +384,7 @@ def markdown(r: dict) -> str:
         speed += f" (the median process times {r['n_suspects']}, against (a))"
     parts.append(
         f"\n{speed}; verdicts identical in (a) and (b)"
-        + (f" (its {n_sep})" if n_sep < r["n_suspects"] else "")
+        + (f" (the {n_sep} timed)" if n_sep < r["n_suspects"] else "")
         + f": {r['verdicts_identical']}; "
         f"verdicts that match how the suspect was made: {r['verdicts_correct']}"
         + (f" (not: {', '.join(missed)})" if missed else "")
