@@ -21,64 +21,15 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 import time
 from pathlib import Path
 
-
-class CLIError(Exception):
-    """A user-facing error: printed as one line, exit status 2."""
-
-
-def _key(args) -> str:
-    given = [k for k in ("key", "key_file") if getattr(args, k, None)]
-    if len(given) > 1:
-        raise CLIError("give the key once: --key or --key-file, not both")
-    if args.key:
-        return args.key
-    if args.key_file:
-        path = Path(args.key_file)
-        try:
-            data = path.read_text(encoding="utf-8").strip()
-        except OSError as exc:
-            raise CLIError(f"cannot read key file {path}: {exc.strerror or exc}") from exc
-        if not data:
-            raise CLIError(f"key file {path} is empty")
-        return data
-    env = os.environ.get("JAXMARK_KEY")
-    if env:
-        return env
-    raise CLIError("no key: give --key, --key-file or set JAXMARK_KEY")
-
-
-def _params(args):
-    from jaxmark.scheme.params import Params
-
-    changes = {}
-    for name, attr in (("strength", "strength"), ("patches", "n_patches"),
-                       ("n_low", "n_low"), ("n_high", "n_high"),
-                       ("analysis", "analysis")):  # fmt: skip
-        value = getattr(args, name, None)
-        if value is not None:
-            changes[attr] = value
-    tuned_path = getattr(args, "tuned", None)
-    if tuned_path:
-        from jaxmark.tune.strengths import TunedStrengths
-
-        if changes.get("strength") is not None:
-            raise CLIError("--tuned and --strength both set the strengths; give one")
-        try:
-            tuned = TunedStrengths.load(tuned_path)
-        except FileNotFoundError:
-            raise CLIError(f"{tuned_path}: tuned-strengths file not found") from None
-        except (ValueError, TypeError, KeyError) as exc:
-            raise CLIError(f"{tuned_path}: not a tuned-strengths file ({exc})") from None
-        try:  # the base parameters saved with the strengths, then the options given
-            return tuned.params().replace(**changes)
-        except ValueError as exc:
-            raise CLIError(f"{tuned_path}: {exc}") from None
-    return Params(**changes)
+from jaxmark.cli_options import CLIError
+from jaxmark.cli_options import key_from as _key
+from jaxmark.cli_options import params_from as _params
+from jaxmark.cli_research import cmd_evaluate as _cmd_evaluate
+from jaxmark.cli_research import cmd_tune as _cmd_tune
 
 
 def _timer(args):
@@ -242,120 +193,6 @@ def _cmd_demo(args):
                 f"  {label:46s} D_L={d.d_low:.4f} Pfa=10^{d.log10_pfa_low:7.1f} "
                 f"-> {'WATERMARKED' if d.watermarked else 'not watermarked'}"
             )
-
-
-def _cmd_evaluate(args):
-    from jaxmark.attacks import resolve_presets
-    from jaxmark.evaluate import EvalConfig, EvalError, Settings, run_evaluation
-    from jaxmark.evaluate.trials import check_methods
-
-    def floats(text, what):
-        try:
-            vals = tuple(float(x) for x in text.split(",") if x.strip())
-        except ValueError:
-            raise CLIError(f"{what} takes numbers separated by commas, got {text!r}") from None
-        if not vals:
-            raise CLIError(f"{what} is empty")
-        return vals
-
-    meshes = tuple(m for m in args.meshes.split(",") if m.strip())
-    if not meshes:
-        raise CLIError("--meshes is empty")
-    for m in meshes:
-        if not Path(m).is_file():
-            raise CLIError(f"mesh file {m} not found")
-    for name in ("trials", "wrong_keys", "h0_sequences", "mrms_samples"):
-        if getattr(args, name) is not None and getattr(args, name) < (1 if name == "trials" else 0):
-            raise CLIError(f"--{name.replace('_', '-')} must be >= {1 if name == 'trials' else 0}")
-    try:
-        methods = check_methods(args.method.split(","))
-        attacks = resolve_presets(args.attacks)
-    except ValueError as exc:
-        raise CLIError(str(exc)) from None
-    cho = {}
-    if args.cho_bits is not None:
-        cho["n_bits"] = args.cho_bits
-    if args.cho_alpha is not None:
-        cho["alpha"] = args.cho_alpha
-    if cho and all(m == "spheroidal" for m in methods):
-        raise CLIError("--cho-bits and --cho-alpha need --method cho-mean or cho-variance")
-    baseline_params = {m: dict(cho) for m in methods if m.startswith("cho-") and cho}
-    settings = Settings(
-        params=_params(args),
-        wrong_keys=args.wrong_keys,
-        h0_sequences=args.h0_sequences,
-        mrms_samples=args.mrms_samples,
-        seed=args.seed,
-    )
-    config = EvalConfig(
-        meshes=meshes,
-        attacks=attacks,
-        trials=args.trials,
-        out=Path(args.out),
-        settings=settings,
-        strengths=floats(args.strengths, "--strengths"),
-        mrms_trials=args.mrms_trials,
-        workers=args.workers,
-        scheduler=args.scheduler,
-        progress=not args.no_progress,
-        plots=not args.no_plots,
-        methods=methods,
-        baseline_params=baseline_params,
-    )
-    try:
-        res = run_evaluation(config)
-    except EvalError as exc:
-        raise CLIError(str(exc)) from None
-    except KeyboardInterrupt:
-        print(
-            f"jaxmark evaluate: interrupted; what finished is in {args.out}/records.jsonl: "
-            "run the same command again to resume",
-            file=sys.stderr,
-        )
-        raise SystemExit(130) from None
-    print(f"{res.new_records} new records, {res.seconds:.0f} s; tables in {args.out}/tables.md")
-    if res.failures:
-        raise CLIError(
-            f"{len(res.failures)} jobs failed (see {args.out}/errors.jsonl); "
-            "run again to retry them"
-        )
-
-
-def _cmd_tune(args):
-    from jaxmark import load_mesh
-    from jaxmark.tune import tune
-
-    out = Path(args.output)
-    if out.exists() and not args.overwrite:
-        raise CLIError(f"{out} exists; pass --overwrite to replace it")
-    if args.steps < 1:
-        raise CLIError("--steps must be >= 1")
-    attacks = tuple(a.strip() for a in args.attacks.split(",") if a.strip())
-    if not attacks:
-        raise CLIError("--attacks is empty")
-    params = _params(args)
-    key = _key(args)
-    mesh = load_mesh(args.input)
-    t0 = time.perf_counter()
-    try:
-        tuned = tune(
-            mesh, key, params, attacks=attacks, steps=args.steps, learning_rate=args.lr,
-            budget=args.budget, worst=args.worst, granularity=args.granularity,
-            seed=args.seed, progress_bar=not args.no_progress,
-        )  # fmt: skip
-    except KeyError as exc:
-        raise CLIError(str(exc).strip("'\"")) from exc
-    tuned.save(out)
-    c = ", ".join(f"{v:.4f}" for v in tuned.strengths_by_degree[1 : params.n_low + 1])
-    start, final = tuned.info["start_margins"], tuned.info["final_margins"]
-    print(
-        f"tuned c_1..c_{params.n_low} = {c} in {time.perf_counter() - t0:.0f} s "
-        f"(MRMS proxy {tuned.expected_proxy:.3e}); margins "
-        + ", ".join(
-            f"{a} {s:+.3f} -> {f:+.3f}" for a, s, f in zip(attacks, start, final, strict=True)
-        )
-        + f"; saved to {out}"
-    )
 
 
 DETECT_HELP = """\
