@@ -190,36 +190,23 @@ def test_step_directions_are_the_vertex_normals(blob):
     assert np.min(np.einsum("ij,ij->i", an.step_directions(a), radial)) > 0.999
 
 
-def test_embedding_converges_on_a_torus():
-    """Genus 1, 4k vertices: with the spheroidal-height step and a patch normal of
-    the patch's own size the loop needed 11 iterations and MRMS 3.0e-4 here (and
-    stalled at D_L 0.78 on the 10k torus); along the normals with the broad normal
-    window it takes 2 and 7.7e-5."""
+@pytest.mark.parametrize(("shape", "mrms_bound"), [("torus", 1.5e-4), ("plate", 1e-4)])
+def test_embedding_converges(shape, mrms_bound):
+    """4k vertices, K = 4, N_H = 8. The torus (genus 1): with the spheroidal-height
+    step and a patch normal of the patch's own size the loop needed 11 iterations
+    and MRMS 3.0e-4 (and stalled at D_L 0.78 on the 10k torus); along the normals
+    with the broad normal window, 2 and 7.7e-5. The relief plate (a thin height
+    field): with the spheroidal height as the analysed function (the plate lies in
+    the reference spheroid's equatorial plane, where u is even in the normal
+    coordinate) the loop stopped at D_L 0.824 after 12 iterations and embedding was
+    refused; with the height along the patch normal, 2 iterations, MRMS 3.0e-5."""
     from jaxmark import metrics
 
-    v, f = zoo_mesh("torus", n=4000)
+    v, f = zoo_mesh(shape, n=4000)
     p = jaxmark.Params(analysis="surface", n_patches=4, n_high=8)
-    mesh = jaxmark.Mesh(vertices=v, faces=f)
-    marked, trace = jaxmark.embed(mesh, "torus test", p, return_trace=True)
+    key = f"{shape} test"
+    marked, trace = jaxmark.embed(jaxmark.Mesh(vertices=v, faces=f), key, p, return_trace=True)
     assert len(trace.d_low) - 1 <= 4
     assert trace.d_low[-1] >= 0.999
-    assert metrics.mrms(v, f, np.asarray(marked.vertices), f) <= 1.5e-4
-    assert jaxmark.detect(marked, "torus test", p).watermarked
-
-
-def test_embedding_converges_on_a_relief_plate():
-    """A thin height field, 4k vertices: with the spheroidal height u as the analysed
-    function (the plate lies in the reference spheroid's equatorial plane, where u
-    is even in the normal coordinate) the loop stopped at D_L 0.824 after 12
-    iterations and embedding was refused; with the height along the patch normal
-    it takes 2 iterations, MRMS 3.0e-5."""
-    from jaxmark import metrics
-
-    v, f = zoo_mesh("plate", n=4000)
-    p = jaxmark.Params(analysis="surface", n_patches=4, n_high=8)
-    mesh = jaxmark.Mesh(vertices=v, faces=f)
-    marked, trace = jaxmark.embed(mesh, "plate test", p, return_trace=True)
-    assert len(trace.d_low) - 1 <= 4
-    assert trace.d_low[-1] >= 0.999
-    assert metrics.mrms(v, f, np.asarray(marked.vertices), f) <= 1e-4
-    assert jaxmark.detect(marked, "plate test", p).watermarked
+    assert metrics.mrms(v, f, np.asarray(marked.vertices), f) <= mrms_bound
+    assert jaxmark.detect(marked, key, p).watermarked
