@@ -53,7 +53,12 @@ from jaxmark.scheme.keys import KeyStreams, key_streams
 from jaxmark.scheme.params import Params
 from jaxmark.scheme.watermark import detect
 from jaxmark.tune._progress import progress
-from jaxmark.tune.analysis import DiffAnalysis, detection_value, vertex_normals_areas
+from jaxmark.tune.analysis import (
+    DiffAnalysis,
+    detection_value,
+    require_smoothed_analysis,
+    vertex_normals_areas,
+)
 
 __all__ = [
     "AdversarialResult",
@@ -112,10 +117,7 @@ class _Setup:
     def __init__(self, mesh: Mesh, params: Params):
         self.mesh = mesh
         self.params = params
-        if params.analysis != "smoothed":
-            raise ValueError(
-                f"the tuner differentiates the smoothed analysis only, not {params.analysis!r}"
-            )
+        require_smoothed_analysis(params)
         self.analyzer = Analyzer(mesh.n_vertices, np.asarray(mesh.faces), params)
         self.x = np.array(mesh.vertices[self.analyzer.vertices], dtype=np.float64)
         n, a = vertex_normals_areas(jnp.asarray(self.x), jnp.asarray(self.analyzer.faces))

@@ -131,6 +131,16 @@ class JaxSmoother:
         return y
 
 
+def require_smoothed_analysis(params) -> None:
+    """ValueError unless ``params.analysis`` is the smoothed one: the tuner's
+    differentiable re-analysis is that analysis only."""
+    if params.analysis != "smoothed":
+        raise ValueError(
+            "the tuner differentiates the smoothed analysis only; "
+            f"Params(analysis={params.analysis!r}) is not supported yet"
+        )
+
+
 @jax.tree_util.register_pytree_node_class
 class DiffAnalysis:
     """coeffs(x) for frozen charts; see the module docstring.
@@ -160,11 +170,7 @@ class DiffAnalysis:
     @classmethod
     def build(cls, analyzer, analyses, frame: str = "smoothed") -> DiffAnalysis:
         """From ``analyzer`` and an Analysis (or a list of them, same mesh)."""
-        if analyzer.params.analysis != "smoothed":
-            raise ValueError(
-                "the tuner differentiates the smoothed analysis only; "
-                f"Params(analysis={analyzer.params.analysis!r}) is not supported yet"
-            )
+        require_smoothed_analysis(analyzer.params)
         if hasattr(analyses, "maps"):
             analyses = [analyses]
         if frame not in ("smoothed", "frozen"):

@@ -20,7 +20,12 @@ from jaxmark.scheme.keys import KeyStreams, key_streams, watermark_mask
 from jaxmark.scheme.params import Params
 from jaxmark.spheroidal.coordinates import du_direction
 from jaxmark.spheroidal.legendre import degrees_orders
-from jaxmark.tune.analysis import DiffAnalysis, JaxFrame, vertex_normals_areas
+from jaxmark.tune.analysis import (
+    DiffAnalysis,
+    JaxFrame,
+    require_smoothed_analysis,
+    vertex_normals_areas,
+)
 from jaxmark.tune.attacks import DiffAttack, paper_attack
 from jaxmark.tune.model import embedded_model
 
@@ -247,10 +252,7 @@ def build_problem(
         vertices, faces = mesh.vertices, mesh.faces
     vertices = np.asarray(vertices, dtype=np.float64)
     faces = np.asarray(faces, dtype=np.int64)
-    if params.analysis != "smoothed":
-        raise ValueError(
-            f"the tuner differentiates the smoothed analysis only, not {params.analysis!r}"
-        )
+    require_smoothed_analysis(params)
     analyzer = Analyzer(len(vertices), faces, params)
     x0 = np.array(vertices[analyzer.vertices])
     key_list = list(keys) if isinstance(keys, (list, tuple)) else [keys]
