@@ -247,6 +247,18 @@ class Analyzer:
         )
         return self.with_maps(a) if with_maps else a
 
+    def frame_constraints(self, a: Analysis) -> None:
+        """Rows the embedder's step must keep fixed: none. The frame comes from the
+        smoothed copy, which follows about 30% of a displacement, and the paper's
+        loop lets it (the surface analysis returns the volume moments' rows)."""
+        return None
+
+    def step_directions(self, a: Analysis) -> None:
+        """The direction the embedder moves each vertex along: ``None``, the paper's
+        d x / d u of the reference spheroid (the analysed function is u itself, at
+        the vertices; the surface analysis returns the vertex normals)."""
+        return None
+
     def with_maps(self, a: Analysis) -> Analysis:
         """``a`` with each patch's linear map B (coeffs[rows] = B @ u[columns])."""
         if a.maps is not None:

@@ -34,19 +34,41 @@ embedding solves for the mesh whose blind analysis lands on the targets:
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 import scipy.linalg as sla
 
 from jaxmark.mesh.geometry import vertex_areas
-from jaxmark.scheme.analysis import Analyzer
 from jaxmark.scheme.detection_ratio import detection_ratio
 from jaxmark.scheme.keys import watermark_sequence
 from jaxmark.scheme.lattice import embed_coefficients
 from jaxmark.scheme.tail import h0_v_moments
 from jaxmark.spheroidal.coordinates import jacobi_to_cartesian
 from jaxmark.spheroidal.legendre import degrees_orders
+
+
+@runtime_checkable
+class LoopAnalyzer(Protocol):
+    """What the closed loop needs of an analysis (the smoothed
+    :class:`~jaxmark.scheme.analysis.Analyzer` and the
+    :class:`~jaxmark.scheme.surface.SurfaceAnalyzer` both provide it): its
+    parameters, analysed rows, component and faces; the blind analysis; each patch's
+    derivative map; the rows the step keeps fixed (or None); the direction each
+    vertex moves along (or None: the paper's d x / d u)."""
+
+    params: object
+    rows: np.ndarray
+    vertices: np.ndarray
+    faces: np.ndarray
+
+    def analyze(self, x, streams, require_all=True, prepared=None, with_maps=True): ...
+
+    def with_maps(self, a): ...
+
+    def frame_constraints(self, a) -> np.ndarray | None: ...
+
+    def step_directions(self, a) -> np.ndarray | None: ...
 
 
 class EmbeddingError(ValueError):
@@ -101,7 +123,7 @@ def ratios(coeffs, w, params):
     )  # fmt: skip
 
 
-def closed_loop(analyzer: Analyzer, x0: np.ndarray, streams, verbose=None):
+def closed_loop(analyzer: LoopAnalyzer, x0: np.ndarray, streams, verbose=None):
     """Embed into positions x0 (n, 3) of ``analyzer``'s vertices; returns (x, trace)."""
     p = analyzer.params
     rows = analyzer.rows
@@ -159,11 +181,9 @@ def closed_loop(analyzer: Analyzer, x0: np.ndarray, streams, verbose=None):
         stale = solver is not None and len(trace.d_low) > 1 and score < last_score
         if solver is None or stale or not np.array_equal(solver.patch_ids, a.patch_ids):
             a = analyzer.with_maps(a)
-            cons = analyzer.frame_constraints(a) if hasattr(analyzer, "frame_constraints") else None
-            solver = GramSolver(a, mass, len(rows), cons)
+            solver = GramSolver(a, mass, len(rows), analyzer.frame_constraints(a))
         last_score = score
-        dirs = analyzer.step_directions(a) if hasattr(analyzer, "step_directions") else None
-        g, du = solver.step(a, resid, p.eps, x, step_cap, dirs)
+        g, du = solver.step(a, resid, p.eps, x, step_cap, analyzer.step_directions(a))
         trace.rms_step.append(float(np.sqrt(np.mean(du**2))))
         # Anderson acceleration (type II) of the fixed-point map x -> x + g(x).
         hist_x.append(x.copy())
