@@ -52,7 +52,7 @@ def mixed_frames(an, a0, xa, part):
     surface = Surface(y, an.faces)
     out = []
     for q in a0.patches:
-        att = place_frame(surface, q.point, q.reference, q.frame.radius, 0.0)
+        att = place_frame(surface, q.point, q.direction, q.reference, q.frame.radius, 0.0)
         if isinstance(att, str):
             return None
         clean = q.frame

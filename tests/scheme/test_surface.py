@@ -146,12 +146,22 @@ def test_full_map_follows_the_patch_frames(analysed, monkeypatch):
     an, v, a = analysed
     a = an.with_maps(a)
     monkeypatch.setattr(surface_analysis, "volume_frame", lambda x, faces: a.frame)
+    # The candidates' line directions come from the volume's covariance, which the
+    # step holds with the same rows: hold it here too.
+    held = surface_analysis.volume_moments(
+        surface_analysis.closed_triangles(a.normalized, an.faces)
+    )
+    monkeypatch.setattr(surface_analysis, "volume_moments", lambda t: held)
     dirs = an.step_directions(a)
     assert np.allclose(np.linalg.norm(dirs, axis=1), 1.0)
     st = jaxmark.key_streams("surface test")
     m = a.maps[1]
     rng = np.random.default_rng(2)
-    for col in rng.choice(len(m.columns), 2, replace=False):
+    # Columns whose influence finite differences of the whole analysis can resolve
+    # (the window's far faces move the coefficients by 1e-8 and less).
+    size = np.abs(m.matrix).max(axis=0)
+    measurable = np.flatnonzero(size >= 1e-2 * size.max())
+    for col in rng.choice(measurable, 2, replace=False):
         i, h = m.columns[col], 1e-6
         out = []
         for sgn in (1, -1):

@@ -29,11 +29,13 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxmark.mesh.frame import Frame
-from jaxmark.mesh.geometry import vertex_normals
+from jaxmark.mesh.geometry import boundary_loops, vertex_normals
 from jaxmark.mesh.volume import (
+    closed_triangles,
     closing_structure,
     triangle_flips,
     volume_frame,
+    volume_moments,
     volume_moments_jax,
 )
 from jaxmark.scheme.analysis import PatchError, largest_component
@@ -45,12 +47,13 @@ from jaxmark.scheme.surface.layout import (
     Surface,
     draw_candidates,
     frame_jacobian,
+    line_directions,
     padded_corners,
     place_frame,
 )
 from jaxmark.scheme.surface.quadrature import frame_sensitivity, patch_coefficients, patch_map
 from jaxmark.spheroidal.coordinates import cartesian_to_jacobi
-from jaxmark.spheroidal.legendre import n_coefs
+from jaxmark.spheroidal.legendre import degrees_orders, n_coefs
 
 
 class Patch(NamedTuple):
@@ -59,6 +62,7 @@ class Patch(NamedTuple):
 
     candidate: int
     point: np.ndarray
+    direction: np.ndarray
     reference: np.ndarray
     frame: PatchFrame
     faces: np.ndarray
@@ -102,6 +106,7 @@ class Prepared(NamedTuple):
     normalized: np.ndarray
     surface: Surface
     jacobi: tuple
+    covariance: np.ndarray
 
 
 class SurfaceAnalyzer:
@@ -114,8 +119,19 @@ class SurfaceAnalyzer:
     def __init__(self, n_vertices: int, faces: np.ndarray, params: Params):
         self.params = params
         self.vertices, self.faces = largest_component(n_vertices, faces)
-        self.rows = analysed_indices(params.n_high)
+        # The patch normal is the mean normal of the patch's own window, so it
+        # follows a tilt of the patch and the tilt pair (n = 1, m = +-1) is a
+        # gauge of the frame: the loop cannot move it within the budget and an
+        # attack moves it with the normal's noise. It is left out (``keep`` picks
+        # the quadrature's rows that are analysed).
+        rows = analysed_indices(params.n_high)
+        dn, dm = degrees_orders(params.n_high)
+        self.keep = ~((dn[rows] == 1) & (np.abs(dm[rows]) == 1))
+        self.rows = rows[self.keep]
         self.closing = closing_structure(len(self.vertices), self.faces)
+        self.on_boundary = np.zeros(len(self.vertices), dtype=bool)
+        for loop in boundary_loops(self.faces):
+            self.on_boundary[loop] = True
 
     def frame_constraints(self, a: SurfaceAnalysis) -> np.ndarray:
         """(10, n): the derivatives of the enclosed volume's moments (the frame's
@@ -139,28 +155,43 @@ class SurfaceAnalyzer:
         frame = volume_frame(x, self.faces)
         y = frame.apply(np.asarray(x, dtype=np.float64))
         lam, phi, u = (np.asarray(a) for a in cartesian_to_jacobi(y, self.params.eps))
+        _, _, cov = volume_moments(closed_triangles(y, self.faces))
         return Prepared(frame=frame, normalized=y, surface=Surface(y, self.faces),
-                        jacobi=(lam, phi, u))  # fmt: skip
+                        jacobi=(lam, phi, u), covariance=0.5 * (cov + cov.T))  # fmt: skip
 
-    def _place(self, surface, cand, unit):
-        """Try the candidates in order; the accepted patches (at most K)."""
+    def _place(self, surface, cand, dirs, unit):
+        """Try the candidates in order, each at the largest scale of ``PATCH_SCALES``
+        where it can be placed, keeps ``min_centre_separation (r + r')`` from every
+        accepted patch and stays off the open boundary; the accepted patches (at
+        most K).
+
+        Each candidate's scale is its own decision, so that an attack that flips one
+        candidate's validity changes that patch (and at most the separation of later
+        ones from it), not, as a scale shared by all patches did, the whole layout
+        (the bunny under Taubin 2: one flipped candidate moved all seven, D_L 0.46)."""
         p = self.params
         patches = []
         for j in range(p.n_candidates):
-            r = cand.radii[j] * unit
-            fr = place_frame(surface, cand.points[j], cand.references[j], r, p.min_coherence)
-            if isinstance(fr, str):
-                continue
-            if any(
-                np.linalg.norm(fr.centre - q.frame.centre)
-                < p.min_centre_separation * (r + q.frame.radius)
-                for q in patches
-            ):
-                continue
-            faces, _ = patch_faces(surface, fr, p.surface_fold_ratio)
-            if faces is None:
-                continue
-            patches.append(Patch(j, cand.points[j], cand.references[j], fr, faces))
+            for scale in PATCH_SCALES:
+                r = cand.radii[j] * unit * scale
+                fr = place_frame(
+                    surface, cand.points[j], dirs[j], cand.references[j], r, p.min_coherence
+                )
+                if isinstance(fr, str):
+                    continue
+                if any(
+                    np.linalg.norm(fr.centre - q.frame.centre)
+                    < p.min_centre_separation * (fr.radius + q.frame.radius)
+                    for q in patches
+                ):
+                    continue
+                faces, _ = patch_faces(surface, fr, p.surface_fold_ratio)
+                # A patch that reaches an open boundary has a truncated chart and a
+                # free rim the volume's closing cones pin: on the relief plate two
+                # such patches kept the loop at D_L 0.92 after 12 iterations.
+                if faces is not None and not self.on_boundary[self.faces[faces]].any():
+                    patches.append(Patch(j, cand.points[j], dirs[j], cand.references[j], fr, faces))
+                    break
             if len(patches) == p.n_patches:
                 break
         return patches
@@ -185,17 +216,8 @@ class SurfaceAnalyzer:
         # surface's area, which noise raises and smoothing lowers (each by about
         # 1%) and which every vertex moves, so that the radii would move with them.
         unit = np.sqrt(4.0 / p.n_patches)
-        # Where K patches do not fit, the same candidates are tried again with all
-        # radii scaled down; embedding and detection follow the same sequence, and
-        # detection falls back to the first scale's partial layout.
-        first = None
-        for scale in PATCH_SCALES:
-            patches = self._place(pr.surface, cand, unit * scale)
-            if len(patches) == p.n_patches:
-                break
-            first = first or patches
-        else:
-            patches = first
+        dirs = line_directions(cand.points, pr.covariance)
+        patches = self._place(pr.surface, cand, dirs, unit)
         if len(patches) < (p.n_patches if require_all else 1):
             raise PatchError(
                 f"only {len(patches)} of {p.n_patches} patches could be placed on this mesh; "
@@ -204,7 +226,9 @@ class SurfaceAnalyzer:
         y, f = pr.normalized, self.faces
         coeffs = np.zeros((len(patches), n_coefs(p.n_high)))
         for k, q in enumerate(patches):
-            coeffs[k, self.rows] = patch_coefficients(y[f[q.faces]], q.frame, p.n_high, p.taper)
+            coeffs[k, self.rows] = patch_coefficients(y[f[q.faces]], q.frame, p.n_high, p.taper)[
+                self.keep
+            ]
         a = SurfaceAnalysis(
             frame=pr.frame,
             patch_ids=np.array([q.candidate for q in patches], dtype=np.int64),
@@ -237,6 +261,7 @@ class SurfaceAnalyzer:
         jacs = frame_jacobian(
             *[(jnp.asarray(t), jnp.asarray(m)) for t, m, _ in sets],
             jnp.asarray(q.point),
+            jnp.asarray(q.direction),
             jnp.asarray(q.reference),
             q.frame.radius,
         )
@@ -251,4 +276,4 @@ class SurfaceAnalyzer:
         mat = np.zeros((g.shape[0], len(columns)))
         mat[:, np.searchsorted(columns, direct.columns)] += direct.matrix
         mat[:, np.searchsorted(columns, local)] += g @ tu
-        return PatchMap(columns=columns, matrix=mat)
+        return PatchMap(columns=columns, matrix=mat[self.keep])

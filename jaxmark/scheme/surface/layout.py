@@ -1,5 +1,5 @@
-"""Patch layout (Section IV.B) as a function of the surface: key-seeded points,
-soft projection onto the surface, a local frame from area integrals.
+"""Patch layout (Section IV.B) as a function of the surface: key lines, their
+crossing with the surface, a local frame from area integrals.
 
 The paper casts a ray from the centre of mass; that misses on open, thin and
 non-star-shaped meshes. Here a candidate patch j is placed as follows, in the
@@ -8,37 +8,36 @@ surface with weights that are smooth functions of position (so that a new
 tessellation, noise or a mild smoothing moves the result continuously and
 little):
 
-1. the key draws a point q_j uniformly in a ball of radius ``SEED_RADIUS``;
-2. soft nearest point: the mean of the surface weighted by
-   exp(-|p - q|^2 / 2 s^2) (s = ``WINDOW`` L_M): on a plane it is the foot of q,
-   it averages noise, and it is defined for any shape;
-3. window: around that point, the Gaussian-weighted mean position of the surface
-   (width s) and its mean normal over a broader window (width ``NORMAL_WINDOW``
-   s); the normal's coherence |int w n dA| / int w dA in the narrow window says
-   whether it sees one sheet (a candidate below ``min_coherence`` is skipped: two
-   sheets or a sharp fold). The normal's window is broad so that the patch frame
-   does not follow the patch: with a window of the patch's own size, tilting the
-   patch tilts its frame with it, the tilt-like coefficients (|m| = 1, above all
-   n = 1) hardly change, and the closed loop needed up to 10x the distortion
-   budget to move them (torus: the minimum-norm step 3.0x the cap with width s,
-   2.4x with 2 s, 0.75x with 3 s; the embedding then converges in 8
-   iterations, D_L 1.000, where it stalled at 0.86). Area vectors telescope, so
-   the broad window also averages out what noise and Taubin smoothing do. A
-   candidate is skipped where the two windows' normals differ by more than
-   ``MIN_AGREEMENT`` (cosine): there the broad window sees the surface turn away
-   (a hemisphere's rim), the chart along it is crushed, and one such patch
-   needed 35x the budget;
-4. the centre c: the window mean itself (inside a convex surface by about
-   k s^2 / 2, which the chart's central projection absorbs: a point of the
-   surface right below c has l = 0); the face where the line through c along
-   the normal meets the surface seeds the patch's connected region. (Taking
-   the centre ON the surface, at that hit, put a single face's noise into every
-   chart coordinate: D_L under 0.3% noise 0.59 against 0.78 with clean frames.)
-5. the zero-angle direction e1: the key's reference direction projected on the
-   tangent plane (skipped when the projection is shorter than 0.5);
+1. the key draws a point q_j uniformly in a ball of radius ``SEED_RADIUS``; its
+   line runs through q_j along the normal of the volume's inertia ellipsoid
+   there (:func:`line_directions`; on a round body the paper's ray);
+2. the line's crossing with the surface nearest q_j (skipped when a second
+   crossing lies within ``LINE_MARGIN`` L_M: a decision an attack could flip);
+3. window: around that point, the Gaussian-weighted (width s = ``WINDOW`` L_M)
+   mean position and mean normal of the surface; the normal's coherence
+   |int w n dA| / int w dA says whether the window sees one sheet (a candidate
+   below ``min_coherence`` is skipped: two sheets or a sharp fold);
+4. the centre c: where the line meets the plane through the window's mean along
+   its normal, ``CENTRE_STEPS`` times with the window moved there. The centre
+   therefore moves only with the surface's offset along the line: the earlier
+   rule (the window around the key point's soft nearest point) turned a tilt of
+   the surface into a tangential shift of the key point's distance, up to 2 L_M,
+   times the tilt (20-40x the drift under Taubin smoothing and noise,
+   ``benchmarks/results/surface/line-centre/``). A candidate is skipped where the
+   line meets the window's plane at less than ``MIN_INCIDENCE`` (cosine); the
+   face where the line through c along the normal meets the surface seeds the
+   patch's connected region;
+5. the zero-angle direction e1: the key's reference direction made perpendicular
+   to the line, then projected on the tangent plane (at least MIN_INCIDENCE
+   long, so never ill-defined);
 6. the patch curvature k: the least-squares paraboloid h = a - k |t|^2 / 2 of the
-   surface within distance L_M of c (weights (1 - d^2/L^2)^2), which the chart
-   (:mod:`jaxmark.scheme.surface.charts`) uses to follow the surface.
+   surface within distance ``CURVATURE_REACH`` L_M of c (weights
+   (1 - d^2/L^2)^2), which the chart (:mod:`jaxmark.scheme.surface.charts`) uses
+   to follow the surface.
+
+The normal is the patch window's own, so it follows a tilt of the patch: the
+analysis leaves the tilt pair (n = 1, m = +-1) out (see
+:class:`~jaxmark.scheme.surface.SurfaceAnalyzer`).
 """
 
 from __future__ import annotations
@@ -53,10 +52,11 @@ from scipy.spatial import cKDTree
 
 SEED_RADIUS = 1.2
 WINDOW = 0.7
-NORMAL_WINDOW = 3.0
-MIN_AGREEMENT = 0.9
 CURVATURE_REACH = 1.5
 MIN_REFERENCE = 0.5
+LINE_MARGIN = 0.5
+MIN_INCIDENCE = 0.5
+CENTRE_STEPS = 2
 
 
 class Candidates(NamedTuple):
@@ -79,6 +79,19 @@ def draw_candidates(streams, n: int, radius_min: float, radius_max: float) -> Ca
     ref = np.array(jax.random.normal(streams.reference, (n, 3)))
     ref /= np.linalg.norm(ref, axis=1, keepdims=True)
     return Candidates(points=d * rad[:, None], radii=r, references=ref)
+
+
+def line_directions(points: np.ndarray, covariance: np.ndarray) -> np.ndarray:
+    """(N, 3) unit directions of the candidates' lines: the normal, at each key
+    point q, of the ellipsoid q^T C^-1 q = const of the enclosed volume's
+    covariance C (normalized frame), i.e. C^-1 q. On a round body these are the
+    paper's rays from the centre of mass; on an elongated one (a tube) they run
+    across the long axis and on a flat one (a plate) through it, so that they meet
+    the surface near its normal wherever the body is roughly its ellipsoid. C^-1
+    is a smooth function of the frame's moments, also where eigenvalues coincide."""
+    d = np.linalg.solve(covariance, np.asarray(points, dtype=np.float64).T).T
+    n = np.linalg.norm(d, axis=1, keepdims=True)
+    return np.divide(d, n, out=np.zeros_like(d), where=n > 0)
 
 
 class PatchFrame(NamedTuple):
@@ -116,33 +129,52 @@ class Surface:
         self.tree = cKDTree(self.centroid)
         self.total_area = float(self.area.sum())
         self.adjacency = face_adjacency(faces, len(vertices))
+        # A face can meet a line only if its centroid lies within its farthest
+        # corner's distance of it.
+        self.reach2 = (
+            float(((tri - self.centroid[:, None]) ** 2).sum(axis=2).max()) if len(faces) else 0.0
+        )
 
-    def soft_nearest(self, q: np.ndarray, s: float):
-        """(the exp(-|p - q|^2 / 2 s^2)-weighted mean of the surface, the faces used)."""
-        d0, _ = self.tree.query(q)
-        idx = np.asarray(self.tree.query_ball_point(q, d0 + 4.0 * s), dtype=np.int64)
-        d2 = ((self.centroid[idx] - q) ** 2).sum(axis=1)
-        w = np.exp(-(d2 - d2.min()) / (2 * s * s)) * self.area[idx]
-        return (w @ self.centroid[idx]) / w.sum(), idx
+    def ball(self, c: np.ndarray, reach: float) -> np.ndarray:
+        """Indices of the faces whose centroid lies within ``reach`` of c."""
+        return np.asarray(self.tree.query_ball_point(c, reach), dtype=np.int64)
 
-    def window(self, c: np.ndarray, s: float):
-        """(weighted mean position and coherence of a Gaussian window of width s
-        around c, unit mean normal of one of width ``NORMAL_WINDOW`` s, faces, and
-        the cosine between the two windows' mean normals)."""
-        idx = np.asarray(self.tree.query_ball_point(c, 4.0 * NORMAL_WINDOW * s), dtype=np.int64)
+    def window(self, c: np.ndarray, s: float, idx: np.ndarray):
+        """(mean position, unit mean normal and coherence |int w n dA| / int w dA) of
+        the surface in the Gaussian window exp(-|p - c|^2 / 2 s^2), over the faces
+        ``idx``; the normal is None where the window is empty or cancels out."""
         if len(idx) == 0:
-            return c, None, 0.0, idx, 0.0
+            return c, None, 0.0
         d2 = ((self.centroid[idx] - c) ** 2).sum(axis=1)
         w = np.exp(-d2 / (2 * s * s)) * self.area[idx]
-        narrow = w @ self.normal[idx]
-        coherence = float(np.linalg.norm(narrow) / w.sum())
-        wn = np.exp(-d2 / (2 * (NORMAL_WINDOW * s) ** 2)) * self.area[idx]
-        nvec = wn @ self.normal[idx]
-        norm, nn = np.linalg.norm(nvec), np.linalg.norm(narrow)
-        if not (norm > 0 and nn > 0):
-            return c, None, 0.0, idx, 0.0
-        agreement = float(nvec @ narrow / (norm * nn))
-        return (w @ self.centroid[idx]) / w.sum(), nvec / norm, coherence, idx, agreement
+        nvec = w @ self.normal[idx]
+        norm = np.linalg.norm(nvec)
+        if not norm > 0:
+            return c, None, 0.0
+        return (w @ self.centroid[idx]) / w.sum(), nvec / norm, float(norm / w.sum())
+
+    def line_hits(self, q: np.ndarray, r: np.ndarray) -> list:
+        """Every crossing of the line q + t r (r a unit vector) with the surface, as
+        (face, t) pairs ordered by |t|."""
+        d = self.centroid - q
+        off = d - np.outer(d @ r, r)
+        near = np.flatnonzero((off * off).sum(axis=1) <= self.reach2)
+        if len(near) == 0:
+            return []
+        tri = self.vertices[self.faces[near]]
+        v0, e1, e2 = tri[:, 0], tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+        p = np.cross(r, e2)
+        det = np.einsum("ij,ij->i", e1, p)
+        ok = np.abs(det) > 1e-300
+        inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+        sv = q - v0
+        bu = np.einsum("ij,ij->i", sv, p) * inv
+        qq = np.cross(sv, e1)
+        bv = (qq @ r) * inv
+        t = np.einsum("ij,ij->i", e2, qq) * inv
+        h = np.flatnonzero(ok & (bu >= 0) & (bv >= 0) & (bu + bv <= 1))
+        h = h[np.argsort(np.abs(t[h]), kind="stable")]
+        return [(int(near[i]), float(t[i])) for i in h]
 
     def line_hit(self, c: np.ndarray, nu: np.ndarray, reach: float):
         """(face, point) where the line c + t nu meets the surface, smallest |t|, or None."""
@@ -200,38 +232,62 @@ def face_adjacency(faces: np.ndarray, n_vertices: int) -> sp.csr_matrix:
     return (a + a.T).tocsr()
 
 
-def place_frame(surface: Surface, point, reference, radius: float, min_coherence: float):
-    """Steps 2-6 of the module docstring for one candidate: a PatchFrame, or the
-    reason (a short string) it was skipped."""
+def place_frame(surface: Surface, point, direction, reference, radius: float, min_coherence: float):
+    """Steps 2-6 of the module docstring for one candidate (its key point, the unit
+    direction of its line, see :func:`line_directions`, and its reference): a
+    PatchFrame, or the reason (a short string) it was skipped."""
     s = WINDOW * radius
-    c0, near = surface.soft_nearest(point, s)
-    cw, nu, coh, win, agreement = surface.window(c0, s)
-    if nu is None or coh < min_coherence:
-        return "coherence"
-    if agreement < MIN_AGREEMENT:
-        return "normal"
-    hit = surface.line_hit(cw, nu, 2.0 * radius)
+    r = direction
+    if not np.linalg.norm(r) > 0.5:
+        return "key point at the centre"
+    if np.linalg.norm(_across(reference, r, normalize=False)) < MIN_REFERENCE:
+        return "reference"
+    hits = surface.line_hits(point, r)
+    if len(hits) == 0:
+        return "no surface along the line"
+    if len(hits) > 1 and abs(hits[1][1]) - abs(hits[0][1]) < LINE_MARGIN * radius:
+        return "ambiguous"
+    near = np.array([hits[0][0]], dtype=np.int64)
+    c = point + hits[0][1] * r
+    win = surface.ball(c, 4.0 * s + radius)
+    for _ in range(CENTRE_STEPS):
+        cw, nu, coh = surface.window(c, s, win)
+        if nu is None or coh < min_coherence:
+            return "coherence"
+        cos_a = float(r @ nu)
+        if abs(cos_a) < MIN_INCIDENCE:
+            return "grazing"
+        c = point + ((cw - point) @ nu) / cos_a * r
+    hit = surface.line_hit(c, nu, 2.0 * radius)
     if hit is None:
         return "no surface along the normal"
     face, _ = hit
-    c = cw
-    t = reference - (reference @ nu) * nu
-    nt = np.linalg.norm(t)
-    if nt < MIN_REFERENCE:
-        return "reference"
-    e1 = t / nt
+    t = _across(reference, r)
+    t = t - (t @ nu) * nu
+    e1 = t / np.linalg.norm(t)
     e2 = np.cross(nu, e1)
     k, fit = surface.curvature(c, e1, e2, nu, CURVATURE_REACH * radius)
     return PatchFrame(c, e1, e2, nu, k, float(radius), face, coh, (near, win, fit))
 
 
-def frame_of_surface(near, win, fit, point, reference, radius):
+def _across(reference, r, normalize=True):
+    """The key's reference direction made perpendicular to the line direction r
+    (unit, when ``normalize``): the patch normal lies within acos(MIN_INCIDENCE) of
+    +-r, so the reference's projection on the tangent plane is at least
+    MIN_INCIDENCE long and the zero angle is never ill-defined (numpy or JAX)."""
+    t = reference - (reference @ r) * r
+    return t / (t @ t) ** 0.5 if normalize else t
+
+
+def frame_of_surface(near, win, fit, point, direction, reference, radius):
     """The patch frame (13,) = c, e1, e2, nu, k as a JAX function of the corner
-    positions of the faces each step of :func:`place_frame` used: ``near``, ``win``
-    and ``fit`` are (corners (P, 3, 3), mask (P,)) pairs (padding rows masked out).
-    The same arithmetic as :func:`place_frame`, for the embedder's derivatives of
-    the frame with respect to the vertices."""
+    positions of the faces each step of :func:`place_frame` used: ``near`` (the
+    face the key's line meets first), ``win`` and ``fit`` are (corners (P, 3, 3),
+    mask (P,)) pairs (padding rows masked out). The same arithmetic as
+    :func:`place_frame`, for the embedder's derivatives of the frame with respect
+    to the vertices."""
     s = WINDOW * radius
+    r = direction
 
     def faces_data(tri):
         cross = jnp.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
@@ -241,21 +297,20 @@ def frame_of_surface(near, win, fit, point, reference, radius):
             0.5 * cross,
         )
 
-    (tri, mask) = near
-    cen, area, _ = faces_data(tri)
-    d2 = jnp.sum((cen - point) ** 2, axis=1)
-    d2min = jax.lax.stop_gradient(jnp.min(jnp.where(mask > 0, d2, jnp.inf)))
-    w = jnp.exp(-jnp.maximum(d2 - d2min, 0.0) / (2 * s * s)) * area * mask
-    c0 = (w @ cen) / w.sum()
+    (tri, _) = near
+    n0 = jnp.cross(tri[0, 1] - tri[0, 0], tri[0, 2] - tri[0, 0])
+    c = point + ((tri[0, 0] - point) @ n0) / (r @ n0) * r
     (tri, mask) = win
     cen, area, avec = faces_data(tri)
-    d2 = jnp.sum((cen - c0) ** 2, axis=1)
-    w = jnp.exp(-d2 / (2 * s * s)) * mask
-    cw = ((w * area) @ cen) / (w @ area)
-    nvec = (jnp.exp(-d2 / (2 * (NORMAL_WINDOW * s) ** 2)) * mask) @ avec
-    nu = nvec / jnp.linalg.norm(nvec)
-    c = cw
-    t = reference - (reference @ nu) * nu
+    for _ in range(CENTRE_STEPS):
+        d2 = jnp.sum((cen - c) ** 2, axis=1)
+        w = jnp.exp(-d2 / (2 * s * s)) * mask
+        cw = ((w * area) @ cen) / (w @ area)
+        nvec = w @ avec
+        nu = nvec / jnp.linalg.norm(nvec)
+        c = point + ((cw - point) @ nu) / (r @ nu) * r
+    t = _across(reference, r)
+    t = t - (t @ nu) * nu
     e1 = t / jnp.linalg.norm(t)
     e2 = jnp.cross(nu, e1)
     (tri, mask) = fit
@@ -269,13 +324,13 @@ def frame_of_surface(near, win, fit, point, reference, radius):
 
 
 @jax.jit
-def frame_jacobian(near, win, fit, point, reference, radius):
+def frame_jacobian(near, win, fit, point, direction, reference, radius):
     """d frame / d corners of :func:`frame_of_surface`: for each of near, win, fit
     an array (13, P, 3, 3)."""
 
     def f(tn, tw, tf):
-        return frame_of_surface((tn, near[1]), (tw, win[1]), (tf, fit[1]), point, reference,
-                                radius)  # fmt: skip
+        return frame_of_surface((tn, near[1]), (tw, win[1]), (tf, fit[1]), point, direction,
+                                reference, radius)  # fmt: skip
 
     return jax.jacrev(f, argnums=(0, 1, 2))(near[0], win[0], fit[0])
 
