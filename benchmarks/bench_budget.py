@@ -26,7 +26,6 @@ import jaxmark
 from jaxmark.attacks import ATTACKS
 from jaxmark.scheme.surface import SurfaceAnalyzer
 from jaxmark.scheme.surface.layout import Surface, place_frame
-from jaxmark.scheme.surface.quadrature import patch_coefficients
 from jaxmark.scheme.watermark import detection_from_coeffs
 from jaxmark.spheroidal.legendre import n_coefs
 
@@ -40,7 +39,7 @@ def coeffs_with(an, frame, patches, x, p, frames=None):
     c = np.zeros((len(patches), n_coefs(p.n_high)))
     for k, q in enumerate(patches):
         fr = q.frame if frames is None else frames[k]
-        c[k, an.rows] = patch_coefficients(y[an.faces[q.faces]], fr, p.n_high, p.taper)
+        c[k, an.rows] = an.patch_coefficients(y, q.faces, fr)
     return c
 
 

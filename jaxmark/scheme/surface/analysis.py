@@ -133,6 +133,13 @@ class SurfaceAnalyzer:
         for loop in boundary_loops(self.faces):
             self.on_boundary[loop] = True
 
+    def patch_coefficients(self, y, faces, frame) -> np.ndarray:
+        """The analysed coefficients (those of ``self.rows``) of the patch of faces
+        ``faces`` with patch frame ``frame``, on normalized positions y."""
+        p = self.params
+        full = patch_coefficients(y[self.faces[faces]], frame, p.n_high, p.taper)
+        return full[self.keep]
+
     def frame_constraints(self, a: SurfaceAnalysis) -> np.ndarray:
         """(10, n): the derivatives of the enclosed volume's moments (the frame's
         data) with respect to the vertices' u; the embedder's step keeps them."""
@@ -172,10 +179,17 @@ class SurfaceAnalyzer:
         p = self.params
         patches = []
         for j in range(p.n_candidates):
+            hits = surface.line_hits(cand.points[j], dirs[j])  # the same at every scale
             for scale in PATCH_SCALES:
                 r = cand.radii[j] * unit * scale
                 fr = place_frame(
-                    surface, cand.points[j], dirs[j], cand.references[j], r, p.min_coherence
+                    surface,
+                    cand.points[j],
+                    dirs[j],
+                    cand.references[j],
+                    r,
+                    p.min_coherence,
+                    hits,
                 )
                 if isinstance(fr, str):
                     continue
@@ -223,12 +237,10 @@ class SurfaceAnalyzer:
                 f"only {len(patches)} of {p.n_patches} patches could be placed on this mesh; "
                 "try fewer patches (--patches) or a mesh with more surface detail"
             )
-        y, f = pr.normalized, self.faces
+        y = pr.normalized
         coeffs = np.zeros((len(patches), n_coefs(p.n_high)))
         for k, q in enumerate(patches):
-            coeffs[k, self.rows] = patch_coefficients(y[f[q.faces]], q.frame, p.n_high, p.taper)[
-                self.keep
-            ]
+            coeffs[k, self.rows] = self.patch_coefficients(y, q.faces, q.frame)
         a = SurfaceAnalysis(
             frame=pr.frame,
             patch_ids=np.array([q.candidate for q in patches], dtype=np.int64),

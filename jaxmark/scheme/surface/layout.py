@@ -161,18 +161,8 @@ class Surface:
         near = np.flatnonzero((off * off).sum(axis=1) <= self.reach2)
         if len(near) == 0:
             return []
-        tri = self.vertices[self.faces[near]]
-        v0, e1, e2 = tri[:, 0], tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
-        p = np.cross(r, e2)
-        det = np.einsum("ij,ij->i", e1, p)
-        ok = np.abs(det) > 1e-300
-        inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
-        sv = q - v0
-        bu = np.einsum("ij,ij->i", sv, p) * inv
-        qq = np.cross(sv, e1)
-        bv = (qq @ r) * inv
-        t = np.einsum("ij,ij->i", e2, qq) * inv
-        h = np.flatnonzero(ok & (bu >= 0) & (bv >= 0) & (bu + bv <= 1))
+        t, hit = _crossings(self.vertices[self.faces[near]], q, r)
+        h = np.flatnonzero(hit)
         h = h[np.argsort(np.abs(t[h]), kind="stable")]
         return [(int(near[i]), float(t[i])) for i in h]
 
@@ -181,18 +171,7 @@ class Surface:
         idx = np.asarray(self.tree.query_ball_point(c, reach), dtype=np.int64)
         if len(idx) == 0:
             return None
-        tri = self.vertices[self.faces[idx]]
-        v0, e1, e2 = tri[:, 0], tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
-        p = np.cross(nu, e2)
-        det = np.einsum("ij,ij->i", e1, p)
-        ok = np.abs(det) > 1e-300
-        inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
-        s = c - v0
-        bu = np.einsum("ij,ij->i", s, p) * inv
-        q = np.cross(s, e1)
-        bv = (q @ nu) * inv
-        t = np.einsum("ij,ij->i", e2, q) * inv
-        hit = ok & (bu >= 0) & (bv >= 0) & (bu + bv <= 1)
+        t, hit = _crossings(self.vertices[self.faces[idx]], c, nu)
         if not hit.any():
             return None
         h = np.flatnonzero(hit)
@@ -207,6 +186,23 @@ class Surface:
         w = (1.0 - (d * d).sum(axis=1) / radius**2) ** 2 * self.area[idx]
         t2 = (d @ e1) ** 2 + (d @ e2) ** 2
         return float(_paraboloid(w, t2, d @ nu)), idx
+
+
+def _crossings(tri, q, r):
+    """(t (F,), hit (F,)) of the line q + t r against triangles tri (F, 3, 3)
+    (Moller-Trumbore): the line parameter of each face's plane and whether the line
+    passes through the face."""
+    v0, e1, e2 = tri[:, 0], tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+    p = np.cross(r, e2)
+    det = np.einsum("ij,ij->i", e1, p)
+    ok = np.abs(det) > 1e-300
+    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+    s = q - v0
+    bu = np.einsum("ij,ij->i", s, p) * inv
+    qq = np.cross(s, e1)
+    bv = (qq @ r) * inv
+    t = np.einsum("ij,ij->i", e2, qq) * inv
+    return t, ok & (bu >= 0) & (bv >= 0) & (bu + bv <= 1)
 
 
 def _paraboloid(w, t2, h):
@@ -232,17 +228,21 @@ def face_adjacency(faces: np.ndarray, n_vertices: int) -> sp.csr_matrix:
     return (a + a.T).tocsr()
 
 
-def place_frame(surface: Surface, point, direction, reference, radius: float, min_coherence: float):
+def place_frame(
+    surface: Surface, point, direction, reference, radius: float, min_coherence: float, hits=None
+):
     """Steps 2-6 of the module docstring for one candidate (its key point, the unit
     direction of its line, see :func:`line_directions`, and its reference): a
-    PatchFrame, or the reason (a short string) it was skipped."""
+    PatchFrame, or the reason (a short string) it was skipped. ``hits``: the line's
+    crossings (:meth:`Surface.line_hits`), which do not depend on the radius, when
+    the caller tries several."""
     s = WINDOW * radius
     r = direction
     if not np.linalg.norm(r) > 0.5:
         return "key point at the centre"
     if np.linalg.norm(_across(reference, r, normalize=False)) < MIN_REFERENCE:
         return "reference"
-    hits = surface.line_hits(point, r)
+    hits = surface.line_hits(point, r) if hits is None else hits
     if len(hits) == 0:
         return "no surface along the line"
     if len(hits) > 1 and abs(hits[1][1]) - abs(hits[0][1]) < LINE_MARGIN * radius:
