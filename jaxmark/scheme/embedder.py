@@ -24,12 +24,17 @@ embedding solves for the mesh whose blind analysis lands on the targets:
   the last step lost ground), so that an iteration costs one blind analysis
   and no more. With the surface analysis the maps also run through the patch
   frames, and extra rows keep the volume moments (the frame's data) fixed;
+* degrees of freedom: a patch whose vertices cannot move all its coefficients
+  independently (a coarse patch: fewer well-spread vertices than coefficients)
+  aims only at its rows of degree <= N, N the highest degree at which they
+  can (:func:`aimed_rows`); its higher rows keep whatever value they take, and
+  the loop's stopping test counts them as met. The detector is unchanged: such
+  a patch simply votes less in D_H;
 * bounds: a step that would move some vertex by more than half the distortion
   budget (``displacement_budget``) becomes a Levenberg-Marquardt step that does
-  not, so a patch with fewer degrees of freedom than coefficients never gets a
-  singular step. The iterate returned is the best one seen within the budget;
-  when it is not detected at ``params.pfa``, :class:`EmbeddingError` is raised
-  instead of returning it.
+  not, so no patch ever gets a singular step. The iterate returned is the best
+  one seen within the budget; when it is not detected at ``params.pfa``,
+  :class:`EmbeddingError` is raised instead of returning it.
 """
 
 from __future__ import annotations
@@ -78,6 +83,15 @@ class EmbeddingError(ValueError):
 
 DISPLACEMENT_BUDGET = 5.0
 
+COND_MAX = 30.0
+"""The largest condition number of a patch's map (in the vertex-area metric) over
+the rows it aims at. Patches of meshes with 5k vertices and more measured 1.6-6.3
+over all their rows (zoo shapes, bunny, fandisk, horse; 2 keys each), one patch
+of a 2.5k-vertex blob 20 and another 154, the 1k-vertex zoo mesh's small patches
+1e3 to 1e18 (rank-deficient from degree 8 on). On that mesh (4 keys) 1e3 left 3
+of 4 embeddings at 12 iterations; 100, 30 and 10 gave 2-4 iterations with MRMS
+median 3.1e-4, 2.6e-4 and 2.4e-4 (``benchmarks/results/surface/aimed-rows``)."""
+
 
 def displacement_budget(params, radius: float) -> float:
     """The largest move of any vertex an embedding may make, in normalized units:
@@ -123,6 +137,22 @@ def ratios(coeffs, w, params):
     )  # fmt: skip
 
 
+def aimed_rows(block: np.ndarray, degrees: np.ndarray, n_low: int) -> np.ndarray:
+    """The rows (a mask over ``degrees``) that a patch's step aims at, from the
+    patch's Gram block B M^-1 B^T over all its rows: those of degree <= N, N the
+    highest degree whose rows have a map of condition at most ``COND_MAX`` (so
+    that its vertices can move them independently), and never fewer than the
+    low band's (D_L, the detection statistic, must be reachable)."""
+    for top in np.unique(degrees)[::-1]:
+        if top <= n_low:
+            break
+        sel = degrees <= top
+        ev = np.linalg.eigvalsh(block[np.ix_(sel, sel)])
+        if ev[0] > 0 and ev[-1] <= COND_MAX**2 * ev[0]:
+            return sel
+    return degrees <= n_low
+
+
 def closed_loop(analyzer: LoopAnalyzer, x0: np.ndarray, streams, verbose=None):
     """Embed into positions x0 (n, 3) of ``analyzer``'s vertices; returns (x, trace)."""
     p = analyzer.params
@@ -131,6 +161,8 @@ def closed_loop(analyzer: LoopAnalyzer, x0: np.ndarray, streams, verbose=None):
     a = analyzer.analyze(x0, streams)
     mass = vertex_areas(a.frame.apply(x0), analyzer.faces)
     targets: dict[int, np.ndarray] = {}
+    aims: dict[int, np.ndarray] = {}  # candidate id -> rows its step aims at
+    degrees = degrees_orders(p.n_high)[0][rows]
     cvec = strengths(p)
 
     def target_for(j, coeffs):
@@ -154,13 +186,21 @@ def closed_loop(analyzer: LoopAnalyzer, x0: np.ndarray, streams, verbose=None):
             # Gauss-Newton step; B moves little from one iterate to the next).
             a = analyzer.analyze(x, streams, with_maps=False)
         stats = ratios(a.coeffs, w_all[a.patch_ids], p)
-        score = min(float(stats.d_low), float(np.nan_to_num(stats.d_high, nan=1.0)))
         resid = np.stack(
             [target_for(j, a.coeffs[k])[rows] - a.coeffs[k, rows]
              for k, j in enumerate(a.patch_ids)]
         )  # fmt: skip
+        aim = np.stack([aims.get(j, np.ones(len(rows), bool)) for j in a.patch_ids])
+        # The stopping test counts the rows a patch does not aim at as met.
+        met = stats
+        if not aim.all():
+            on_target = a.coeffs.copy()
+            on_target[:, rows] += resid * ~aim
+            met = ratios(on_target, w_all[a.patch_ids], p)
+        score = min(float(met.d_low), float(np.nan_to_num(met.d_high, nan=1.0)))
+        resid = resid * aim
         tmag = np.stack([np.abs(targets[j][rows]) for j in a.patch_ids])
-        big = tmag >= p.t_min
+        big = (tmag >= p.t_min) & aim
         rel = float(np.max(np.abs(resid[big]) / tmag[big])) if big.any() else 0.0
         trace.d_low.append(float(stats.d_low))
         trace.d_high.append(float(stats.d_high))
@@ -182,6 +222,12 @@ def closed_loop(analyzer: LoopAnalyzer, x0: np.ndarray, streams, verbose=None):
         if solver is None or stale or not np.array_equal(solver.patch_ids, a.patch_ids):
             a = analyzer.with_maps(a)
             solver = GramSolver(a, mass, len(rows), analyzer.frame_constraints(a))
+            # Each patch's aim is decided once, from the first maps that place it
+            # (the solver leaves the other rows' residuals out of the step).
+            for k, j in enumerate(a.patch_ids):
+                if j not in aims:
+                    aims[j] = aimed_rows(solver.block(k), degrees, p.n_low)
+            solver.aim(np.stack([aims[j] for j in a.patch_ids]))
         last_score = score
         g, du = solver.step(a, resid, p.eps, x, step_cap, analyzer.step_directions(a))
         trace.rms_step.append(float(np.sqrt(np.mean(du**2))))
@@ -267,6 +313,27 @@ class GramSolver:
         self.gram = gram
         self.scale = np.trace(gram) / len(gram)
         self.lam = 1e-14
+        self.aimed = None
+        self.factor = self._factor(self.lam)
+
+    def block(self, k):
+        """Patch k's diagonal Gram block B_k M^-1 B_k^T."""
+        blk = slice(k * self.n_rows, (k + 1) * self.n_rows)
+        return self.gram[blk, blk]
+
+    def aim(self, aimed):
+        """Aim the steps at the rows ``aimed`` (K, n_rows) only: the others leave the
+        system (their Gram rows become those of a unit equation with zero right-hand
+        side, so that they take no part in du). All True changes nothing."""
+        aimed = np.asarray(aimed, bool)
+        if aimed.all():
+            return
+        off = np.flatnonzero(~aimed.ravel())
+        self.gram = self.gram.copy()
+        self.gram[off, :] = 0.0
+        self.gram[:, off] = 0.0
+        self.gram[off, off] = self.scale
+        self.aimed = aimed
         self.factor = self._factor(self.lam)
 
     def _factor(self, lam):
@@ -288,7 +355,7 @@ class GramSolver:
         return du
 
     def _solve(self, resid, n, factor):
-        rhs = resid.ravel()
+        rhs = resid.ravel() if self.aimed is None else (resid * self.aimed).ravel()
         if self.cons is not None:
             rhs = np.concatenate([rhs, np.zeros(len(self.cons))])
         y = sla.cho_solve(factor, rhs)

@@ -60,7 +60,11 @@ class Params:
         min_coherence: a candidate is skipped when the mean normal of the surface
             in its window, |int w n dA| / int w dA, is below this (two sheets or a
             sharp fold in the window; ``analysis="surface"``).
-        n_candidates: candidate patches drawn from the key.
+        n_candidates: candidate patches drawn from the key, tried in order until K
+            are placed. The draws are prefix-stable (the first 128 of 256 are the
+            128 drawn alone), so more candidates change only a key that placed
+            fewer than K: on the zoo's genus-2 surface one key in ten placed 6 of
+            7 within 128 (its 7th came at candidate 146).
         analysis: "smoothed" (the paper's: a smoothed copy of the mesh, heat-geodesic
             charts; tied to the connectivity) or "surface" (a function of the
             surface, for any tessellation: :mod:`jaxmark.scheme.surface`).
@@ -96,7 +100,7 @@ class Params:
     fold_ratio: float = 0.05
     surface_fold_ratio: float = 0.01
     min_coherence: float = 0.5
-    n_candidates: int = 128
+    n_candidates: int = 256
     analysis: str = "smoothed"
     smoothing: SmoothingParams = field(default_factory=SmoothingParams)
     heat_time: float | None = None

@@ -220,3 +220,95 @@ def test_embedding_converges(shape, mrms_bound):
     assert trace.d_low[-1] >= 0.999
     assert metrics.mrms(v, f, np.asarray(marked.vertices), f) <= mrms_bound
     assert jaxmark.detect(marked, key, p).watermarked
+
+
+def test_aimed_rows_stop_at_the_degree_the_patch_can_move():
+    """A patch map whose rows above degree 3 depend on the lower ones (a patch with
+    too few vertices): the step aims at degrees <= 3 only; a well-spread map at all;
+    never fewer than the low band's."""
+    from jaxmark.scheme.embedder import aimed_rows
+
+    rng = np.random.default_rng(1)
+    degrees = np.repeat(np.arange(1, 7), 3)  # 18 rows, degrees 1..6
+    low = degrees <= 3
+    good = rng.normal(size=(18, 200))
+    assert aimed_rows(good @ good.T, degrees, 2).all()
+    bad = good.copy()
+    bad[~low] = rng.normal(size=(int((~low).sum()), int(low.sum()))) @ bad[low]
+    assert np.array_equal(aimed_rows(bad @ bad.T, degrees, 2), low)
+    worse = good.copy()
+    worse[degrees == 2] = worse[degrees == 1]
+    assert np.array_equal(aimed_rows(worse @ worse.T, degrees, 2), degrees <= 2)
+
+
+def test_solver_leaves_the_rows_it_does_not_aim_at():
+    """With some rows left out of the aim, the step hits the aimed rows exactly and
+    does not depend on the residuals of the others; aiming at all rows changes
+    nothing (bit for bit)."""
+    from types import SimpleNamespace
+
+    from jaxmark.scheme.embedder import GramSolver
+    from jaxmark.scheme.sampling import PatchMap
+
+    rng = np.random.default_rng(2)
+    b = rng.normal(size=(30, 60))
+    a = SimpleNamespace(maps=[PatchMap(np.arange(60), b)], patch_ids=np.array([0]))
+    mass = rng.uniform(0.5, 2.0, 60)
+    resid = rng.normal(size=(1, 30))
+    plain = GramSolver(a, mass, 30)
+    all_aimed = GramSolver(a, mass, 30)
+    all_aimed.aim(np.ones((1, 30), bool))
+    assert np.array_equal(plain.du(resid, 60), all_aimed.du(resid, 60))
+    aimed = np.arange(30) < 12
+    s = GramSolver(a, mass, 30)
+    s.aim(aimed[None])
+    du = s.du(resid, 60)
+    np.testing.assert_allclose(b[aimed] @ du, resid[0, aimed], atol=1e-10)
+    other = resid.copy()
+    other[0, ~aimed] = rng.normal(size=int((~aimed).sum()))
+    np.testing.assert_array_equal(s.du(other, 60), du)
+
+
+def test_coarse_mesh_embeds_in_a_few_iterations():
+    """The 1k-vertex zoo mesh: its small patches cannot move all 88 rows (their maps
+    are rank-deficient from degree 8 on); aiming at every row left the loop at its
+    12-iteration cap (D_L 0.995, MRMS 5.9e-4). Aiming each patch at the degrees its
+    vertices can move: 2 iterations, MRMS 1.9e-4."""
+    from jaxmark import metrics
+
+    v, f = zoo_mesh("coarse")
+    p = jaxmark.Params(analysis="surface")
+    key = "bench key 0"
+    marked, trace = jaxmark.embed(jaxmark.Mesh(vertices=v, faces=f), key, p, return_trace=True)
+    assert len(trace.d_low) - 1 <= 4
+    assert metrics.mrms(v, f, np.asarray(marked.vertices), f) <= 3e-4
+    det = jaxmark.detect(marked, key, p)
+    assert det.watermarked and det.d_low >= 0.999
+
+
+def test_more_candidates_change_only_keys_that_ran_out():
+    """The candidates and their watermark rows are prefix-stable in n_candidates, so
+    raising it changes only a key that placed fewer than K patches; on the genus-2
+    surface "bench key 9" placed 6 of 7 within 128 candidates and places 7 within
+    the default 256."""
+    from jaxmark.scheme.keys import watermark_sequence
+    from jaxmark.scheme.surface.layout import draw_candidates
+
+    streams = jaxmark.key_streams("bench key 9")
+    few, many = draw_candidates(streams, 128, 0.6, 0.9), draw_candidates(streams, 256, 0.6, 0.9)
+    for a, b in zip(few, many, strict=True):
+        np.testing.assert_array_equal(a, b[:128])
+    np.testing.assert_array_equal(
+        np.asarray(watermark_sequence(streams, 128, 12)),
+        np.asarray(watermark_sequence(streams, 256, 12))[:128],
+    )
+    v, f = zoo_mesh("genus2")
+    p = jaxmark.Params(analysis="surface")
+    an = SurfaceAnalyzer(len(v), f, p)
+    pr = an.prepare(v[an.vertices])
+    with pytest.raises(jaxmark.PatchError, match="only 6 of 7"):
+        SurfaceAnalyzer(len(v), f, p.replace(n_candidates=128)).analyze(
+            v[an.vertices], streams, prepared=pr, with_maps=False
+        )
+    a = an.analyze(v[an.vertices], streams, prepared=pr, with_maps=False)
+    assert len(a.patch_ids) == 7 and a.patch_ids.max() >= 128
