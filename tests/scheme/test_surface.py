@@ -273,7 +273,7 @@ def test_coarse_mesh_embeds_in_a_few_iterations():
     """The 1k-vertex zoo mesh: its small patches cannot move all 88 rows (their maps
     are rank-deficient from degree 8 on); aiming at every row left the loop at its
     12-iteration cap (D_L 0.995, MRMS 5.9e-4). Aiming each patch at the degrees its
-    vertices can move: 2 iterations, MRMS 1.9e-4."""
+    vertices can move: 2 iterations, MRMS 1.8e-4."""
     from jaxmark import metrics
 
     v, f = zoo_mesh("coarse")
