@@ -27,9 +27,18 @@ evaluated at each quadrature point p from its own position:
 
 The coefficients are then a smooth function of the vertex positions and of the
 patch frame, the same for any tessellation of the same surface up to the
-quadrature error. The basis is factorized, e_nm = Q_nk(t) s^k trig(k lam)
-(t = sin phi, s = cos phi, k = |m|), Q_nk a polynomial in t^2 expanded in
-shifted Legendre polynomials, so that a rule point costs one small matrix
+quadrature error. That error is held below the lattice's tolerance whatever the
+mesh's resolution: a face longer than ``MAX_EDGE`` L_M is integrated over its
+midpoint subdivision (levels by face, :func:`refinement`), the same piecewise
+linear surface. With faces of 0.12-0.19 L_M (the fandisk) the rule alone missed
+the coefficients by 0.1-1.3% (median relative error, per patch; 90th percentile
+up to 4.6%), against a lattice cell of about 1%; one level took that to
+0.01-0.07%; on the 1k-vertex zoo mesh (faces of 0.2-0.47 L_M) from 0.16-15% to
+0.02-0.7% (``benchmarks/results/surface/aimed-rows/README.md``).
+
+The basis is factorized, e_nm = Q_nk(t) s^k trig(k lam) (t = sin phi,
+s = cos phi, k = |m|), Q_nk a polynomial in t^2 expanded in shifted Legendre
+polynomials, so that a rule point costs one small matrix
 product instead of 90 basis values (the tables of :mod:`jaxmark.scheme.sampling`).
 """
 
@@ -52,6 +61,46 @@ from jaxmark.scheme.sampling import _point_weight as point_weight
 from jaxmark.scheme.surface.charts import chart_xy_jax
 
 FACE_CHUNK = 4096
+MAX_EDGE = 0.1
+MAX_LEVEL = 3
+
+
+def _sub_corners(level: int) -> np.ndarray:
+    """(4^level, 3, 3): barycentric coordinates B[s, j] of corner j of sub-triangle s
+    of a face's ``level``-fold midpoint subdivision (corner j = sum_i B[s, j, i] x_i)."""
+    b = np.eye(3)[None]
+    for _ in range(level):
+        a, c, d = b[:, 0], b[:, 1], b[:, 2]
+        ac, cd, da = (a + c) / 2, (c + d) / 2, (d + a) / 2
+        b = np.concatenate(
+            [np.stack(t, 1) for t in ((a, ac, da), (ac, c, cd), (da, cd, d), (ac, cd, da))]
+        )
+    return b
+
+
+def refinement(xs: np.ndarray, radius: float) -> np.ndarray:
+    """Per face (corners xs (F, 3, 3)) the subdivision level its quadrature takes: the
+    least that makes every sub-edge at most ``MAX_EDGE`` times the patch radius (at
+    most ``MAX_LEVEL``)."""
+    longest = np.max(np.linalg.norm(xs - np.roll(xs, 1, axis=1), axis=2), axis=1)
+    ratio = np.maximum(longest / (MAX_EDGE * radius), 1.0)
+    return np.minimum(np.ceil(np.log2(ratio) - 1e-12), MAX_LEVEL).astype(np.int64)
+
+
+def refine(xs: np.ndarray, radius: float):
+    """The quadrature's faces: (corners (S, 3, 3), parent face (S,), barycentric
+    corners (S, 3, 3)) of every face of xs subdivided to its :func:`refinement` level,
+    the faces of level 0 first, in their order (so that a mesh fine enough for the
+    rule is integrated exactly as without this step)."""
+    levels = refinement(xs, radius)
+    out, parent, bary = [], [], []
+    for level in np.unique(levels):
+        idx = np.flatnonzero(levels == level)
+        b = _sub_corners(int(level))
+        out.append(np.einsum("sji,fid->fsjd", b, xs[idx]).reshape(-1, 3, 3))
+        parent.append(np.repeat(idx, len(b)))
+        bary.append(np.broadcast_to(b, (len(idx),) + b.shape).reshape(-1, 3, 3))
+    return np.concatenate(out), np.concatenate(parent), np.concatenate(bary)
 
 
 def _point(beta, xs, frame, width):
@@ -136,18 +185,17 @@ def _face_terms(xs, frame, coef, trig_col, n_max, width):
 
 
 @partial(jax.jit, static_argnums=(5, 6))
-def face_derivatives(xs, dirs, frame, coef, trig_col, n_max, width):
-    """Derivatives of :func:`_face_terms` when corner i of every face moves along
-    dirs[:, i] (F, 3, 3) (the spheroidal-height direction of its vertex):
-    four arrays (F, 3, r), (F, 3, r), (F, 3), (F, 3)."""
+def face_derivatives(xs, tangents, frame, coef, trig_col, n_max, width):
+    """Derivatives of :func:`_face_terms` when vertex i of every face's parent moves
+    along its direction: ``tangents`` (F, 3, 3, 3), tangents[:, i] the motion of the
+    face's three corners it gives (the direction at corner i alone for a face of the
+    mesh, a barycentric share of it at each corner of a sub-face). Four arrays
+    (F, 3, r), (F, 3, r), (F, 3), (F, 3)."""
 
     def f(y):
         return _face_terms(y, frame, coef, trig_col, n_max, width)
 
-    outs = []
-    for i in range(3):
-        tangent = jnp.zeros_like(xs).at[:, i].set(dirs[:, i])
-        outs.append(jax.jvp(f, (xs,), (tangent,))[1])
+    outs = [jax.jvp(f, (xs,), (tangents[:, i],))[1] for i in range(3)]
     return tuple(jnp.stack([o[j] for o in outs], axis=1) for j in range(4))
 
 
@@ -173,7 +221,7 @@ def frame_vector(frame) -> np.ndarray:
 def patch_coefficients(xs_all, frame, n_max: int, width: float) -> np.ndarray:
     """The patch's analysed coefficients (r,) from its faces' corners (F, 3, 3),
     summed over fixed-size chunks in a fixed order (bit-reproducible)."""
-    xs, n_pad = _chunks(xs_all, frame)
+    xs, n_pad = _chunks(refine(xs_all, frame.radius)[0], frame)
     coef, trig_col = (jnp.asarray(t) for t in factor_tables(n_max))
     fv = jnp.asarray(frame_vector(frame))
     parts = [
@@ -190,9 +238,14 @@ def patch_map(x, faces, patch, dirs, frame, n_max: int, width: float) -> PatchMa
     embedder's step). ``x`` (n, 3) normalized positions, ``faces`` (m, 3),
     ``patch`` the patch's face indices, ``dirs`` (n, 3) d x / d u per vertex."""
     f = faces[patch]
-    xs, n_pad = _chunks(x[f], frame)
-    ds = np.zeros((n_pad, 3, 3))
-    ds[: len(f)] = dirs[f]
+    sub, parent, bary = refine(x[f], frame.radius)
+    xs, n_pad = _chunks(sub, frame)
+    corners = f[parent]  # (S, 3): the vertices whose motion moves each sub-face
+    # tangents[s, i, j]: corner j of sub-face s moves by bary[s, j, i] d_i (exact zeros
+    # off a face's own corner, so that an unrefined face sees what it always did).
+    share = bary.transpose(0, 2, 1)[..., None]
+    ds = np.zeros((n_pad, 3, 3, 3))
+    ds[: len(sub)] = np.where(share == 0.0, 0.0, share * dirs[corners][:, :, None, :])
     coef, trig_col = (jnp.asarray(t) for t in factor_tables(n_max))
     fv = jnp.asarray(frame_vector(frame))
     vals = [[], [], [], []]
@@ -206,8 +259,8 @@ def patch_map(x, faces, patch, dirs, frame, n_max: int, width: float) -> PatchMa
         for j in range(4):
             vals[j].append(np.asarray(terms[j]))
             dvals[j].append(np.asarray(ders[j]))
-    vals = [np.concatenate(v)[: len(f)] for v in vals]
-    dvals = [np.concatenate(v)[: len(f)] for v in dvals]
+    vals = [np.concatenate(v)[: len(sub)] for v in vals]
+    dvals = [np.concatenate(v)[: len(sub)] for v in dvals]
     sums = [v.sum(axis=0) for v in vals]
     s_eu, s_e, s_wu, s_w = sums
     d_eu, d_e, d_wu, d_w = dvals  # (F, 3, r), (F, 3, r), (F, 3), (F, 3)
@@ -215,7 +268,7 @@ def patch_map(x, faces, patch, dirs, frame, n_max: int, width: float) -> PatchMa
     ubar = s_wu / s_w
     d_ubar = (d_wu - ubar * d_w) / s_w  # (F, 3)
     per_corner = (d_eu - d_e * ubar - d_ubar[..., None] * s_e) / (2 * np.pi)  # (F, 3, r)
-    columns, inv = np.unique(f.ravel(), return_inverse=True)
+    columns, inv = np.unique(corners.ravel(), return_inverse=True)
     mat = np.zeros((len(columns), per_corner.shape[-1]))
     np.add.at(mat, inv, per_corner.reshape(-1, per_corner.shape[-1]))
     return PatchMap(columns=columns, matrix=mat.T.copy())
@@ -237,7 +290,7 @@ def _frame_jacobian(xs, frame, coef, trig_col, n_max, width):
 
 def frame_sensitivity(xs_all, frame, n_max: int, width: float) -> np.ndarray:
     """d coeffs / d (c, e1, e2, nu, k) (r, 13) of a patch from its faces' corners."""
-    xs, n_pad = _chunks(xs_all, frame)
+    xs, n_pad = _chunks(refine(xs_all, frame.radius)[0], frame)
     coef, trig_col = (jnp.asarray(t) for t in factor_tables(n_max))
     fv = jnp.asarray(frame_vector(frame))
     sums = None
