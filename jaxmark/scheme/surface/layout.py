@@ -50,6 +50,8 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
+from jaxmark.scheme.sampling import RULE_POINTS, RULE_WEIGHTS
+
 SEED_RADIUS = 1.2
 WINDOW = 0.7
 CURVATURE_REACH = 1.5
@@ -112,8 +114,11 @@ class PatchFrame(NamedTuple):
 
 class Surface:
     """Per-face quadrature data of one mesh (V (n, 3), F (m, 3)) for the layout:
-    centroids, areas, unit normals, a k-d tree of the centroids, and the face
-    adjacency across edges (for the patch's connected region)."""
+    centroids, areas, unit normals, the points and area weights of the 7-point rule
+    on every face (the window's and the curvature fit's integrals), a k-d tree of
+    the centroids, and the face adjacency across edges (for the patch's connected
+    region). The integrals once took one point per face, the centroid: an error of
+    order (face / window)^2 that a new tessellation changes."""
 
     def __init__(self, vertices: np.ndarray, faces: np.ndarray):
         self.vertices = vertices
@@ -126,6 +131,8 @@ class Surface:
             cross, dbl[:, None], out=np.zeros_like(cross), where=dbl[:, None] > 0
         )
         self.centroid = tri.mean(axis=1)
+        self.points = np.einsum("kj,fjd->fkd", RULE_POINTS, tri)  # (m, 7, 3)
+        self.point_area = self.area[:, None] * RULE_WEIGHTS[None, :]  # (m, 7)
         self.tree = cKDTree(self.centroid)
         self.total_area = float(self.area.sum())
         self.adjacency = face_adjacency(faces, len(vertices))
@@ -145,13 +152,13 @@ class Surface:
         ``idx``; the normal is None where the window is empty or cancels out."""
         if len(idx) == 0:
             return c, None, 0.0
-        d2 = ((self.centroid[idx] - c) ** 2).sum(axis=1)
-        w = np.exp(-d2 / (2 * s * s)) * self.area[idx]
-        nvec = w @ self.normal[idx]
+        p = self.points[idx]
+        w = np.exp(-((p - c) ** 2).sum(axis=2) / (2 * s * s)) * self.point_area[idx]
+        nvec = w.sum(axis=1) @ self.normal[idx]
         norm = np.linalg.norm(nvec)
         if not norm > 0:
             return c, None, 0.0
-        return (w @ self.centroid[idx]) / w.sum(), nvec / norm, float(norm / w.sum())
+        return np.einsum("fk,fkd->d", w, p) / w.sum(), nvec / norm, float(norm / w.sum())
 
     def line_hits(self, q: np.ndarray, r: np.ndarray) -> list:
         """Every crossing of the line q + t r (r a unit vector) with the surface, as
@@ -182,8 +189,9 @@ class Surface:
         """(k of the paraboloid h = -k |t|^2 / 2 fitted within distance ``radius`` of
         c, the faces used)."""
         idx = np.asarray(self.tree.query_ball_point(c, radius), dtype=np.int64)
-        d = self.centroid[idx] - c
-        w = (1.0 - (d * d).sum(axis=1) / radius**2) ** 2 * self.area[idx]
+        d = (self.points[idx] - c).reshape(-1, 3)
+        w = np.maximum(1.0 - (d * d).sum(axis=1) / radius**2, 0.0) ** 2
+        w = w * self.point_area[idx].ravel()
         t2 = (d @ e1) ** 2 + (d @ e2) ** 2
         return float(_paraboloid(w, t2, d @ nu)), idx
 
@@ -290,10 +298,12 @@ def frame_of_surface(near, win, fit, point, direction, reference, radius):
     r = direction
 
     def faces_data(tri):
+        """Rule points (P, 7, 3), their area weights (P, 7), half the face cross product."""
         cross = jnp.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        area = 0.5 * jnp.sqrt(jnp.sum(cross * cross, axis=1) + 1e-300)
         return (
-            tri.mean(axis=1),
-            0.5 * jnp.sqrt(jnp.sum(cross * cross, axis=1) + 1e-300),
+            jnp.einsum("kj,fjd->fkd", RULE_POINTS, tri),
+            area[:, None] * RULE_WEIGHTS[None, :],
             0.5 * cross,
         )
 
@@ -301,12 +311,13 @@ def frame_of_surface(near, win, fit, point, direction, reference, radius):
     n0 = jnp.cross(tri[0, 1] - tri[0, 0], tri[0, 2] - tri[0, 0])
     c = point + ((tri[0, 0] - point) @ n0) / (r @ n0) * r
     (tri, mask) = win
-    cen, area, avec = faces_data(tri)
+    pts, parea, avec = faces_data(tri)
+    rule_w = jnp.asarray(RULE_WEIGHTS)
     for _ in range(CENTRE_STEPS):
-        d2 = jnp.sum((cen - c) ** 2, axis=1)
-        w = jnp.exp(-d2 / (2 * s * s)) * mask
-        cw = ((w * area) @ cen) / (w @ area)
-        nvec = w @ avec
+        g = jnp.exp(-jnp.sum((pts - c) ** 2, axis=2) / (2 * s * s)) * mask[:, None]  # (P, 7)
+        w = g * parea
+        cw = jnp.einsum("fk,fkd->d", w, pts) / jnp.sum(w)
+        nvec = (g @ rule_w) @ avec
         nu = nvec / jnp.linalg.norm(nvec)
         c = point + ((cw - point) @ nu) / (r @ nu) * r
     t = _across(reference, r)
@@ -314,10 +325,11 @@ def frame_of_surface(near, win, fit, point, direction, reference, radius):
     e1 = t / jnp.linalg.norm(t)
     e2 = jnp.cross(nu, e1)
     (tri, mask) = fit
-    cen, area, _ = faces_data(tri)
-    d = cen - c
+    pts, parea, _ = faces_data(tri)
+    d = (pts - c).reshape(-1, 3)
     reach = CURVATURE_REACH * radius
-    w = jnp.maximum(1.0 - jnp.sum(d * d, axis=1) / reach**2, 0.0) ** 2 * area * mask
+    w = jnp.maximum(1.0 - jnp.sum(d * d, axis=1) / reach**2, 0.0) ** 2
+    w = w * (parea * mask[:, None]).ravel()
     t2 = (d @ e1) ** 2 + (d @ e2) ** 2
     k = _paraboloid(w, t2, d @ nu)
     return jnp.concatenate([c, e1, e2, nu, k[None]])
