@@ -50,6 +50,7 @@ from jaxmark.scheme.surface.layout import (
     line_directions,
     padded_corners,
     place_frame,
+    segment_distance,
 )
 from jaxmark.scheme.surface.quadrature import frame_sensitivity, patch_coefficients, patch_map
 from jaxmark.spheroidal.coordinates import cartesian_to_jacobi
@@ -97,6 +98,9 @@ class SurfaceAnalysis(NamedTuple):
 
 
 PATCH_SCALES = (1.0, 0.85, 0.7, 0.55, 0.4)
+BOUNDARY_MARGIN = 0.1
+"""A patch keeps its centre at least (1 + margin) L_M from the open boundary; one
+within the margin band [(1 - margin) L_M, (1 + margin) L_M) skips its candidate."""
 
 
 class Prepared(NamedTuple):
@@ -129,9 +133,12 @@ class SurfaceAnalyzer:
         self.keep = ~((dn[rows] == 1) & (np.abs(dm[rows]) == 1))
         self.rows = rows[self.keep]
         self.closing = closing_structure(len(self.vertices), self.faces)
-        self.on_boundary = np.zeros(len(self.vertices), dtype=bool)
-        for loop in boundary_loops(self.faces):
-            self.on_boundary[loop] = True
+        loops = boundary_loops(self.faces)
+        self.boundary_edges = (
+            np.concatenate([np.stack([lp, np.roll(lp, -1)], axis=1) for lp in loops])
+            if loops
+            else np.zeros((0, 2), dtype=np.int64)
+        )
 
     def patch_coefficients(self, y, faces, frame) -> np.ndarray:
         """The analysed coefficients (those of ``self.rows``) of the patch of faces
@@ -172,12 +179,22 @@ class SurfaceAnalyzer:
         accepted patch and stays off the open boundary; the accepted patches (at
         most K).
 
+        Off the boundary means the centre's distance to the boundary polyline (exact,
+        segment by segment: a function of the surface's boundary curve, which
+        midpoint subdivision leaves as it is) is at least (1 + ``BOUNDARY_MARGIN``)
+        L_M; within the margin band the candidate is skipped, at every scale. The
+        earlier test, no boundary vertex among the patch's faces, depended on the
+        faces: after midpoint subdivision a patch of the bunny and one of the tube
+        took the next larger scale (their D_L 0.46 and 0.47, the mesh's 0.91 and
+        0.87).
+
         Each candidate's scale is its own decision, so that an attack that flips one
         candidate's validity changes that patch (and at most the separation of later
         ones from it), not, as a scale shared by all patches did, the whole layout
         (the bunny under Taubin 2: one flipped candidate moved all seven, D_L 0.46)."""
         p = self.params
         patches = []
+        edges = surface.vertices[self.boundary_edges]  # (E, 2, 3)
         for j in range(p.n_candidates):
             hits = surface.line_hits(cand.points[j], dirs[j])  # the same at every scale
             for scale in PATCH_SCALES:
@@ -199,11 +216,17 @@ class SurfaceAnalyzer:
                     for q in patches
                 ):
                     continue
-                faces, _ = patch_faces(surface, fr, p.surface_fold_ratio)
                 # A patch that reaches an open boundary has a truncated chart and a
                 # free rim the volume's closing cones pin: on the relief plate two
                 # such patches kept the loop at D_L 0.92 after 12 iterations.
-                if faces is not None and not self.on_boundary[self.faces[faces]].any():
+                if len(edges):
+                    gap = segment_distance(fr.centre, edges) / fr.radius
+                    if gap < 1.0 - BOUNDARY_MARGIN:
+                        continue
+                    if gap < 1.0 + BOUNDARY_MARGIN:
+                        break
+                faces, _ = patch_faces(surface, fr, p.surface_fold_ratio)
+                if faces is not None:
                     patches.append(Patch(j, cand.points[j], dirs[j], cand.references[j], fr, faces))
                     break
             if len(patches) == p.n_patches:

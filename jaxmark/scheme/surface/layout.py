@@ -196,6 +196,14 @@ class Surface:
         return float(_paraboloid(w, t2, d @ nu)), idx
 
 
+def segment_distance(c: np.ndarray, edges: np.ndarray) -> float:
+    """The distance from point c (3,) to the nearest of the segments ``edges``
+    (E, 2, 3)."""
+    a, ab = edges[:, 0], edges[:, 1] - edges[:, 0]
+    t = np.clip(np.einsum("ij,ij->i", c - a, ab) / np.maximum((ab * ab).sum(axis=1), 1e-300), 0, 1)
+    return float(np.sqrt(((a + t[:, None] * ab - c) ** 2).sum(axis=1).min()))
+
+
 def _crossings(tri, q, r):
     """(t (F,), hit (F,)) of the line q + t r against triangles tri (F, 3, 3)
     (Moller-Trumbore): the line parameter of each face's plane and whether the line
