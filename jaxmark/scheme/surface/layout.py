@@ -58,13 +58,14 @@ CURVATURE_REACH = 1.5
 MIN_REFERENCE = 0.5
 LINE_MARGIN = 0.5
 MIN_INCIDENCE = 0.5
-CENTRE_STEPS = 4
+CENTRE_STEPS = 2
 """Fixed-point steps of the centre (step 4). The first centre lies on the plane of
-the one face the key line meets; each step shrinks its weight in the result. With
-2 steps, the embedder's minimum-norm step found that face's vertices a cheap lever
-on the frame and moved one of them by 0.6 edge lengths, beyond the linear range:
-a bunny key (Table I trial 1) stalled at D_L 0.80 for 12 iterations; with 4 it
-converges in 2."""
+the one face the key line meets, and each step shrinks that face's weight. With 2
+steps the embedder's minimum-norm step can find that face's vertices a cheap
+lever on the frame: on one bunny key (Table I trial 1) it moved one vertex 0.6
+edge lengths and the loop stalled at D_L 0.80-0.85. 4 steps fixed that key, but
+left the fandisk and the bunny key 0 at 12 iterations (D_L 0.93, 0.97), where 2
+steps need 2: kept at 2, an open problem."""
 
 
 class Candidates(NamedTuple):
