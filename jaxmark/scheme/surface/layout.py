@@ -60,12 +60,15 @@ LINE_MARGIN = 0.5
 MIN_INCIDENCE = 0.5
 CENTRE_STEPS = 2
 """Fixed-point steps of the centre (step 4). The first centre lies on the plane of
-the one face the key line meets, and each step shrinks that face's weight. With 2
-steps the embedder's minimum-norm step can find that face's vertices a cheap
-lever on the frame: on one bunny key (Table I trial 1) it moved one vertex 0.6
-edge lengths and the loop stalled at D_L 0.80-0.85. 4 steps fixed that key, but
-left the fandisk and the bunny key 0 at 12 iterations (D_L 0.93, 0.97), where 2
-steps need 2: kept at 2, an open problem."""
+the one face the key line meets, and each step shrinks that face's weight. In the
+embedder's derivative map that face's corners were a lever far cheaper than the
+window's integral (a vertex's area against the window's): on one bunny key (Table
+I trial 1) the minimum-norm step moved one vertex 0.6 edge lengths and the loop
+stalled at D_L 0.80-0.85 for 12 iterations. :func:`frame_of_surface` now holds
+the first centre fixed in the derivative (the analysis is unchanged): that key
+converges in 4 iterations, the fandisk keys 0-1 in 3 (were 2), the bunny key 0 in
+2. 4 steps had fixed that key too, but left the fandisk and the bunny key 0 at 12
+iterations (D_L 0.93, 0.97)."""
 
 
 class Candidates(NamedTuple):
@@ -324,7 +327,11 @@ def frame_of_surface(near, win, fit, point, direction, reference, radius):
 
     (tri, _) = near
     n0 = jnp.cross(tri[0, 1] - tri[0, 0], tri[0, 2] - tri[0, 0])
-    c = point + ((tri[0, 0] - point) @ n0) / (r @ n0) * r
+    # The first centre lies on the plane of the one face the key line meets; the
+    # fixed-point steps shrink its weight, but in the derivative that face's
+    # corners would be a lever far cheaper than the window's integral (one
+    # vertex's area against the window's): the step leaves it out (CENTRE_STEPS).
+    c = jax.lax.stop_gradient(point + ((tri[0, 0] - point) @ n0) / (r @ n0) * r)
     (tri, mask) = win
     pts, parea, avec = faces_data(tri)
     rule_w = jnp.asarray(RULE_WEIGHTS)
