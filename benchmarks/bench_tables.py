@@ -143,6 +143,7 @@ def main(argv=None) -> int:
     ap.add_argument("--meshes", default=PAPER_MESHES, help="file names in --shared")
     ap.add_argument("--attacks", default="paper")
     ap.add_argument("--analysis", default="smoothed", help="Params.analysis: smoothed or surface")
+    ap.add_argument("--strength", type=float, help="Table I's c (default: Params' 0.01)")
     ap.add_argument("--trials", type=int, default=10)
     ap.add_argument("--wrong-keys", type=int, default=10)
     ap.add_argument("--h0-sequences", type=int, default=1000)
@@ -181,7 +182,7 @@ def main(argv=None) -> int:
     strengths = tuple(float(x) for x in args.strengths.split(","))
     attacks = resolve_attacks(args.attacks)
     settings = Settings(
-        params=Params(analysis=args.analysis),
+        params=Params(analysis=args.analysis, **({"strength": args.strength} if args.strength else {})),
         wrong_keys=args.wrong_keys,
         h0_sequences=args.h0_sequences,
         mrms_samples=args.mrms_samples,
