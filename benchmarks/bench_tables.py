@@ -181,8 +181,9 @@ def main(argv=None) -> int:
     out = Path(args.out) if args.out else ROOT / "benchmarks" / "results" / "tables" / args.label
     strengths = tuple(float(x) for x in args.strengths.split(","))
     attacks = resolve_attacks(args.attacks)
+    table_c = {"strength": args.strength} if args.strength else {}
     settings = Settings(
-        params=Params(analysis=args.analysis, **({"strength": args.strength} if args.strength else {})),
+        params=Params(analysis=args.analysis, **table_c),
         wrong_keys=args.wrong_keys,
         h0_sequences=args.h0_sequences,
         mrms_samples=args.mrms_samples,
