@@ -312,3 +312,27 @@ def test_more_candidates_change_only_keys_that_ran_out():
         )
     a = an.analyze(v[an.vertices], streams, prepared=pr, with_maps=False)
     assert len(a.patch_ids) == 7 and a.patch_ids.max() >= 128
+
+
+def test_frame_derivative_holds_the_first_centre(analysed):
+    """The patch frame's derivative (the embedder's step) leaves out the one face the
+    key line meets: its plane is only the first centre's start, and as a point
+    evaluation it was a lever the minimum-norm step overused (one bunny key moved a
+    vertex 0.6 edge lengths and stalled). The window's faces keep their derivative."""
+    import jax.numpy as jnp
+
+    from jaxmark.scheme.surface.layout import frame_jacobian, padded_corners
+
+    an, _, a = analysed
+    for q in a.patches:
+        sets = [padded_corners(a.normalized, an.faces, idx) for idx in q.frame.support]
+        near, win, fit = frame_jacobian(
+            *[(jnp.asarray(t), jnp.asarray(m)) for t, m, _ in sets],
+            jnp.asarray(q.point),
+            jnp.asarray(q.direction),
+            jnp.asarray(q.reference),
+            q.frame.radius,
+        )
+        assert np.all(np.asarray(near) == 0.0)
+        assert np.abs(np.asarray(win)[:3]).max() > 1e-3  # the centre follows the window
+        assert np.all(np.isfinite(np.asarray(fit)))
