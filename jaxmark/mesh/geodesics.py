@@ -19,16 +19,28 @@ class HeatGeodesics:
     """Prefactored heat-method distances on one mesh (V (n, 3), F (m, 3))."""
 
     def __init__(self, vertices: np.ndarray, faces: np.ndarray, t: float | None = None):
-        self._data = igl.HeatGeodesicsData()
         v = np.ascontiguousarray(vertices, dtype=np.float64)
         f = np.ascontiguousarray(faces, dtype=np.int64)
-        try:
-            if t is None:
-                igl.heat_geodesics_precompute(v, f, self._data)
-            else:
-                igl.heat_geodesics_precompute(v, f, float(t), self._data)
-        except Exception as exc:  # libigl raises a bare RuntimeError
-            raise ValueError(f"heat-geodesic precomputation failed on this mesh: {exc}") from exc
+        # libigl's precompute fails on rare meshes for a reason of floating point, not
+        # of shape: a noisy, smoothed 2.5k-vertex blob failed at every heat time tried
+        # and succeeded scaled by 1 + 1e-7, 10 or 0.1. The distance is homogeneous of
+        # degree 1 in scale (with t scaled by its square), so a failed precompute is
+        # retried at a scale 2^-20 away and the distances divided by it.
+        error = None
+        for scale in (1.0, 1.0 + 2.0**-20, 1.0 - 2.0**-20):
+            self._data = igl.HeatGeodesicsData()
+            try:
+                if t is None:
+                    igl.heat_geodesics_precompute(v * scale, f, self._data)
+                else:
+                    igl.heat_geodesics_precompute(v * scale, f, float(t) * scale**2, self._data)
+            except Exception as exc:  # libigl raises a bare RuntimeError
+                error = exc
+                continue
+            self._scale = scale
+            break
+        else:
+            raise ValueError(f"heat-geodesic precomputation failed on this mesh: {error}")
         self.n_vertices = len(v)
         self._cache: dict[int, np.ndarray] = {}
 
@@ -39,6 +51,8 @@ class HeatGeodesics:
         if d is None:
             d = igl.heat_geodesics_solve(self._data, np.array([source], dtype=np.int64))
             d = d - d[source]
+            if self._scale != 1.0:
+                d = d / self._scale
             self._cache[source] = d
         return d
 

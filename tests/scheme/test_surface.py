@@ -8,7 +8,7 @@ from jaxmark.mesh.volume import volume_frame
 from jaxmark.mesh.zoo import zoo_mesh
 from jaxmark.scheme.surface import SurfaceAnalyzer
 from jaxmark.scheme.surface.charts import chart_xy
-from jaxmark.scheme.surface.quadrature import patch_coefficients, patch_map
+from jaxmark.scheme.surface.quadrature import patch_coefficients, patch_derivatives, patch_map
 from jaxmark.spheroidal.coordinates import du_direction
 
 PARAMS = jaxmark.Params(analysis="surface", n_patches=4, n_high=8)
@@ -92,6 +92,61 @@ def test_patch_map_matches_finite_differences(analysed):
             ys.append(patch_coefficients(yy[f[q.faces]], q.frame, p.n_high, p.taper))
         fd = (ys[0] - ys[1]) / (2 * h)
         np.testing.assert_allclose(m.matrix[:, col], fd, atol=1e-6 * np.abs(fd).max())
+
+
+def test_frame_sensitivity_matches_finite_differences(analysed):
+    """d coeffs / d (c, e1, e2, nu, k) from the one-pass kernel (the basis
+    differentiated along q only, then the chain rule) against central differences
+    of the quadrature with each frame entry moved."""
+    an, v, a = analysed
+    p = PARAMS
+    q = a.patches[1]
+    y, f = a.normalized, an.faces
+    _, sens = patch_derivatives(y, f, q.faces, an.step_directions(a), q.frame, p.n_high, p.taper)
+    names = ("centre", "e1", "e2", "normal")
+    for j in (0, 2, 4, 7, 11, 12):
+        h = 1e-6
+        out = []
+        for sgn in (1, -1):
+            fr = q.frame
+            if j < 12:
+                vec = np.array(getattr(fr, names[j // 3]), dtype=np.float64)
+                vec[j % 3] += sgn * h
+                fr = fr._replace(**{names[j // 3]: vec})
+            else:
+                fr = fr._replace(curvature=fr.curvature + sgn * h)
+            out.append(patch_coefficients(y[f[q.faces]], fr, p.n_high, p.taper))
+        fd = (out[0] - out[1]) / (2 * h)
+        np.testing.assert_allclose(sens[:, j], fd, atol=1e-6 * np.abs(fd).max())
+
+
+def test_patch_frame_gradients(analysed):
+    """The JAX patch frame (the window's fixed-point steps, the curvature fit) has the
+    derivatives ``jax.test_util.check_grads`` expects, forward and reverse."""
+    import jax.numpy as jnp
+    from jax.test_util import check_grads
+
+    from jaxmark.scheme.surface.layout import (
+        curvature_of_surface,
+        padded_corners,
+        window_of_surface,
+    )
+
+    an, _, a = analysed
+    q = a.patches[0]
+    near, win, fit = (padded_corners(a.normalized, an.faces, idx)[:2] for idx in q.frame.support)
+    args = (jnp.asarray(q.point), jnp.asarray(q.direction), jnp.asarray(q.reference))
+
+    def head(tw):
+        return window_of_surface(near, (tw, win[1]), *args, q.frame.radius)
+
+    check_grads(head, (jnp.asarray(win[0]),), order=1, modes=("fwd", "rev"), eps=1e-6)
+    h0 = head(jnp.asarray(win[0]))
+
+    def curv(tf, h):
+        return curvature_of_surface((tf, fit[1]), h, q.frame.radius)
+
+    check_grads(curv, (jnp.asarray(fit[0]), h0), order=1, modes=("fwd", "rev"), eps=1e-6)
 
 
 def test_coefficients_are_a_function_of_the_surface(blob):
@@ -324,15 +379,17 @@ def test_frame_derivative_holds_the_first_centre(analysed):
     from jaxmark.scheme.surface.layout import frame_jacobian, padded_corners
 
     an, _, a = analysed
+    dirs = an.step_directions(a)
     for q in a.patches:
         sets = [padded_corners(a.normalized, an.faces, idx) for idx in q.frame.support]
         near, win, fit = frame_jacobian(
-            *[(jnp.asarray(t), jnp.asarray(m)) for t, m, _ in sets],
+            *[(jnp.asarray(t), jnp.asarray(m), jnp.asarray(dirs[an.faces[full]]))
+              for t, m, full in sets],
             jnp.asarray(q.point),
             jnp.asarray(q.direction),
             jnp.asarray(q.reference),
             q.frame.radius,
-        )
+        )  # fmt: skip
         assert np.all(np.asarray(near) == 0.0)
         assert np.abs(np.asarray(win)[:3]).max() > 1e-3  # the centre follows the window
         assert np.all(np.isfinite(np.asarray(fit)))

@@ -52,7 +52,7 @@ from jaxmark.scheme.surface.layout import (
     place_frame,
     segment_distance,
 )
-from jaxmark.scheme.surface.quadrature import frame_sensitivity, patch_coefficients, patch_map
+from jaxmark.scheme.surface.quadrature import patch_coefficients, patch_derivatives
 from jaxmark.spheroidal.coordinates import cartesian_to_jacobi
 from jaxmark.spheroidal.legendre import degrees_orders, n_coefs
 
@@ -290,23 +290,20 @@ class SurfaceAnalyzer:
         through the quadrature (the frame held) and through the patch frame, which
         follows the surface (:func:`~jaxmark.scheme.surface.layout.frame_of_surface`)."""
         p, f = self.params, self.faces
-        direct = patch_map(y, f, q.faces, dirs, q.frame, p.n_high, p.taper)
-        g = frame_sensitivity(y[f[q.faces]], q.frame, p.n_high, p.taper)  # (r, 13)
+        direct, g = patch_derivatives(y, f, q.faces, dirs, q.frame, p.n_high, p.taper)
         sets = [padded_corners(y, f, idx) for idx in q.frame.support]
         jacs = frame_jacobian(
-            *[(jnp.asarray(t), jnp.asarray(m)) for t, m, _ in sets],
+            *[(jnp.asarray(t), jnp.asarray(m), jnp.asarray(dirs[f[full]])) for t, m, full in sets],
             jnp.asarray(q.point),
             jnp.asarray(q.direction),
             jnp.asarray(q.reference),
             q.frame.radius,
         )
-        # Scatter the corners' derivatives onto their vertices, along d x / d u.
+        # Scatter the corners' derivatives (along d x / d u) onto their vertices.
         corner_v = np.concatenate([f[full].ravel() for _, _, full in sets])
-        grads = np.concatenate([np.asarray(j).reshape(13, -1, 3) for j in jacs], axis=1)
-        per_corner = np.einsum("tvd,vd->tv", grads, dirs[corner_v])
+        per_corner = np.concatenate([np.asarray(j).reshape(13, -1) for j in jacs], axis=1)
         local, inv = np.unique(corner_v, return_inverse=True)
-        tu = np.zeros((13, len(local)))
-        np.add.at(tu.T, inv, per_corner.T)
+        tu = np.stack([np.bincount(inv, weights=row, minlength=len(local)) for row in per_corner])
         columns = np.union1d(direct.columns, local)
         mat = np.zeros((g.shape[0], len(columns)))
         mat[:, np.searchsorted(columns, direct.columns)] += direct.matrix

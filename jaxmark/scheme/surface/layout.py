@@ -151,6 +151,7 @@ class Surface:
         self.reach2 = (
             float(((tri - self.centroid[:, None]) ** 2).sum(axis=2).max()) if len(faces) else 0.0
         )
+        self._device = None
 
     def ball(self, c: np.ndarray, reach: float) -> np.ndarray:
         """Indices of the faces whose centroid lies within ``reach`` of c."""
@@ -159,16 +160,28 @@ class Surface:
     def window(self, c: np.ndarray, s: float, idx: np.ndarray):
         """(mean position, unit mean normal and coherence |int w n dA| / int w dA) of
         the surface in the Gaussian window exp(-|p - c|^2 / 2 s^2), over the faces
-        ``idx``; the normal is None where the window is empty or cancels out."""
+        ``idx``; the normal is None where the window is empty or cancels out. One
+        jitted pass over the faces, padded to :func:`support_size` (a window can hold
+        most of the mesh, and the layout asks for a few hundred per analysis)."""
         if len(idx) == 0:
             return c, None, 0.0
-        p = self.points[idx]
-        w = np.exp(-((p - c) ** 2).sum(axis=2) / (2 * s * s)) * self.point_area[idx]
-        nvec = w.sum(axis=1) @ self.normal[idx]
+        if self._device is None:
+            self._device = (
+                jnp.asarray(np.ascontiguousarray(self.points.transpose(2, 0, 1))),
+                jnp.asarray(self.point_area),
+                jnp.asarray(np.ascontiguousarray(self.normal.T)),
+            )
+        n = support_size(len(idx))
+        full = np.full(n, idx[0], dtype=np.int64)
+        full[: len(idx)] = idx
+        mask = np.zeros(n)
+        mask[: len(idx)] = 1.0
+        sums = _window_sums(*self._device, jnp.asarray(full), jnp.asarray(mask), c, float(s))
+        mean, nvec, wsum = (np.asarray(t) for t in sums)
         norm = np.linalg.norm(nvec)
         if not norm > 0:
             return c, None, 0.0
-        return np.einsum("fk,fkd->d", w, p) / w.sum(), nvec / norm, float(norm / w.sum())
+        return mean / wsum, nvec / norm, float(norm / wsum)
 
     def line_hits(self, q: np.ndarray, r: np.ndarray) -> list:
         """Every crossing of the line q + t r (r a unit vector) with the surface, as
@@ -204,6 +217,20 @@ class Surface:
         w = w * self.point_area[idx].ravel()
         t2 = (d @ e1) ** 2 + (d @ e2) ** 2
         return float(_paraboloid(w, t2, d @ nu)), idx
+
+
+@jax.jit
+def _window_sums(points, point_area, normal, idx, mask, c, s):
+    """(int w p dA (3,), int w n dA (3,), int w dA) of :meth:`Surface.window` over the
+    faces idx (P,), masked; points (3, m, 7) and normal (3, m) by coordinate (one
+    gather per coordinate: twice as fast as gathering (P, 7, 3) rows)."""
+    px, py, pz = points[0][idx], points[1][idx], points[2][idx]
+    d2 = (px - c[0]) ** 2 + (py - c[1]) ** 2 + (pz - c[2]) ** 2
+    w = jnp.exp(-d2 / (2 * s * s)) * point_area[idx] * mask[:, None]
+    wf = w.sum(axis=1)
+    mean = jnp.stack([jnp.sum(w * px), jnp.sum(w * py), jnp.sum(w * pz)])
+    nvec = jnp.stack([wf @ normal[0][idx], wf @ normal[1][idx], wf @ normal[2][idx]])
+    return mean, nvec, w.sum()
 
 
 def segment_distance(c: np.ndarray, edges: np.ndarray) -> float:
@@ -305,26 +332,26 @@ def _across(reference, r, normalize=True):
     return t / (t @ t) ** 0.5 if normalize else t
 
 
-def frame_of_surface(near, win, fit, point, direction, reference, radius):
-    """The patch frame (13,) = c, e1, e2, nu, k as a JAX function of the corner
-    positions of the faces each step of :func:`place_frame` used: ``near`` (the
-    face the key's line meets first), ``win`` and ``fit`` are (corners (P, 3, 3),
-    mask (P,)) pairs (padding rows masked out). The same arithmetic as
-    :func:`place_frame`, for the embedder's derivatives of the frame with respect
-    to the vertices."""
+def _faces_data(tri):
+    """Rule points (P, 7, 3), their area weights (P, 7) and half the face cross
+    product (P, 3) of faces with corners tri (P, 3, 3) (JAX)."""
+    cross = jnp.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    area = 0.5 * jnp.sqrt(jnp.sum(cross * cross, axis=1) + 1e-300)
+    return (
+        jnp.einsum("kj,fjd->fkd", RULE_POINTS, tri),
+        area[:, None] * RULE_WEIGHTS[None, :],
+        0.5 * cross,
+    )
+
+
+def window_of_surface(near, win, point, direction, reference, radius):
+    """Steps 4-5 of :func:`place_frame` as a JAX function: (12,) = c, e1, e2, nu from
+    the corner positions of ``near`` (the face the key's line meets first) and
+    ``win`` (the window's faces), each a (corners (P, 3, 3), mask (P,)) pair (padding
+    rows masked out). The same arithmetic as :func:`place_frame`, for the embedder's
+    derivatives of the frame with respect to the vertices."""
     s = WINDOW * radius
     r = direction
-
-    def faces_data(tri):
-        """Rule points (P, 7, 3), their area weights (P, 7), half the face cross product."""
-        cross = jnp.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-        area = 0.5 * jnp.sqrt(jnp.sum(cross * cross, axis=1) + 1e-300)
-        return (
-            jnp.einsum("kj,fjd->fkd", RULE_POINTS, tri),
-            area[:, None] * RULE_WEIGHTS[None, :],
-            0.5 * cross,
-        )
-
     (tri, _) = near
     n0 = jnp.cross(tri[0, 1] - tri[0, 0], tri[0, 2] - tri[0, 0])
     # The first centre lies on the plane of the one face the key line meets; the
@@ -333,7 +360,7 @@ def frame_of_surface(near, win, fit, point, direction, reference, radius):
     # vertex's area against the window's): the step leaves it out (CENTRE_STEPS).
     c = jax.lax.stop_gradient(point + ((tri[0, 0] - point) @ n0) / (r @ n0) * r)
     (tri, mask) = win
-    pts, parea, avec = faces_data(tri)
+    pts, parea, avec = _faces_data(tri)
     rule_w = jnp.asarray(RULE_WEIGHTS)
     for _ in range(CENTRE_STEPS):
         g = jnp.exp(-jnp.sum((pts - c) ** 2, axis=2) / (2 * s * s)) * mask[:, None]  # (P, 7)
@@ -346,36 +373,97 @@ def frame_of_surface(near, win, fit, point, direction, reference, radius):
     t = t - (t @ nu) * nu
     e1 = t / jnp.linalg.norm(t)
     e2 = jnp.cross(nu, e1)
+    return jnp.concatenate([c, e1, e2, nu])
+
+
+def curvature_of_surface(fit, head, radius):
+    """Step 6 of :func:`place_frame` as a JAX function: the curvature k of the faces
+    ``fit`` (corners, mask) around the frame ``head`` = c, e1, e2, nu (12,)."""
+    c, e1, e2, nu = head[0:3], head[3:6], head[6:9], head[9:12]
     (tri, mask) = fit
-    pts, parea, _ = faces_data(tri)
+    pts, parea, _ = _faces_data(tri)
     d = (pts - c).reshape(-1, 3)
     reach = CURVATURE_REACH * radius
     w = jnp.maximum(1.0 - jnp.sum(d * d, axis=1) / reach**2, 0.0) ** 2
     w = w * (parea * mask[:, None]).ravel()
     t2 = (d @ e1) ** 2 + (d @ e2) ** 2
-    k = _paraboloid(w, t2, d @ nu)
-    return jnp.concatenate([c, e1, e2, nu, k[None]])
+    return _paraboloid(w, t2, d @ nu)
+
+
+def frame_of_surface(near, win, fit, point, direction, reference, radius):
+    """The patch frame (13,) = c, e1, e2, nu, k as a JAX function of the corner
+    positions of the faces each step of :func:`place_frame` used
+    (:func:`window_of_surface`, then :func:`curvature_of_surface` on ``fit``)."""
+    head = window_of_surface(near, win, point, direction, reference, radius)
+    return jnp.concatenate([head, curvature_of_surface(fit, head, radius)[None]])
+
+
+def _along(jac, dirs):
+    """(rows, P, 3): a Jacobian (rows, P, 3, 3) with respect to face corners taken
+    along each corner's direction dirs (P, 3, 3)."""
+    return jnp.einsum("tpcd,pcd->tpc", jac, dirs)
 
 
 @jax.jit
+def window_jacobian(near, win, point, direction, reference, radius):
+    """(head (12,), d head / d near, d head / d win) of :func:`window_of_surface`; near
+    and win are (corners, mask, directions (P, 3, 3)) triples, and each derivative
+    (12, P, 3) is taken along each corner's direction. Compiled once per support
+    size (:func:`padded_corners`), apart from the curvature fit's."""
+
+    def f(tn, tw):
+        return window_of_surface((tn, near[1]), (tw, win[1]), point, direction, reference, radius)
+
+    head = f(near[0], win[0])
+    jn, jw = jax.jacrev(f, argnums=(0, 1))(near[0], win[0])
+    return head, _along(jn, near[2]), _along(jw, win[2])
+
+
+@jax.jit
+def curvature_jacobian(fit, head, radius):
+    """(d k / d head (12,), d k / d fit (P, 3)) of :func:`curvature_of_surface`, fit a
+    (corners, mask, directions) triple, the derivative taken along each corner's
+    direction."""
+
+    def f(tf, h):
+        return curvature_of_surface((tf, fit[1]), h, radius)
+
+    jf, jh = jax.grad(f, argnums=(0, 1))(fit[0], head)
+    return jh, jnp.einsum("pcd,pcd->pc", jf, fit[2])
+
+
 def frame_jacobian(near, win, fit, point, direction, reference, radius):
-    """d frame / d corners of :func:`frame_of_surface`: for each of near, win, fit
-    an array (13, P, 3, 3)."""
-
-    def f(tn, tw, tf):
-        return frame_of_surface((tn, near[1]), (tw, win[1]), (tf, fit[1]), point, direction,
-                                reference, radius)  # fmt: skip
-
-    return jax.jacrev(f, argnums=(0, 1, 2))(near[0], win[0], fit[0])
+    """d frame / d corners of :func:`frame_of_surface`, each (13, P, 3) taken along the
+    corners' directions: near, win and fit are (corners, mask, directions) triples.
+    The window and the curvature fit are differentiated apart and joined by the chain
+    rule through the frame's head (few compiled shapes: one per support size)."""
+    head, jn, jw = window_jacobian(near, win, point, direction, reference, radius)
+    dk_head, jf = curvature_jacobian(fit, head, radius)
+    rows = [
+        jnp.concatenate([jn, jnp.einsum("t,tpc->pc", dk_head, jn)[None]]),
+        jnp.concatenate([jw, jnp.einsum("t,tpc->pc", dk_head, jw)[None]]),
+        jnp.concatenate([jnp.zeros((12,) + jf.shape), jf[None]]),
+    ]
+    return tuple(rows)
 
 
 SUPPORT_BUCKET = 1024
 
 
+def support_size(n: int) -> int:
+    """The padded length of a support of n faces: the least of ``SUPPORT_BUCKET`` x
+    1, 1.5, 2, 3, 4, 6, ... at least n (padding under 50%, and few distinct compiled
+    shapes: a patch's window can hold most of the mesh)."""
+    m = SUPPORT_BUCKET
+    while m < n:
+        m = m * 3 // 2 if m % 3 else m * 4 // 3  # 1024 2^i -> 1536 2^i -> 1024 2^(i+1)
+    return m
+
+
 def padded_corners(y, faces, idx):
-    """(corners (P, 3, 3), mask (P,)) of faces ``idx``, padded to a multiple of
-    ``SUPPORT_BUCKET`` rows with masked copies of the first face (few compiled shapes)."""
-    n = max(1, -(-len(idx) // SUPPORT_BUCKET)) * SUPPORT_BUCKET
+    """(corners (P, 3, 3), mask (P,), face ids (P,)) of faces ``idx``, padded to
+    :func:`support_size` rows with masked copies of the first face."""
+    n = support_size(max(1, len(idx)))
     full = np.full(n, idx[0] if len(idx) else 0, dtype=np.int64)
     full[: len(idx)] = idx
     mask = np.zeros(n)

@@ -166,37 +166,90 @@ def face_sums(xs, frame, coef, trig_col, n_max, width):
     return s_eu, s_e, s_wu, s_w
 
 
-def _face_terms(xs, frame, coef, trig_col, n_max, width):
-    """Per face (not summed): (eu (F, r), e (F, r), wu (F,), w (F,))."""
-    n_even = coef.shape[0]
-    r = coef.shape[1]
-    f_n = xs.shape[0]
-    eu, e, wu, ws = jnp.zeros((f_n, r)), jnp.zeros((f_n, r)), jnp.zeros(f_n), jnp.zeros(f_n)
-    for k in range(len(RULE_WEIGHTS)):
-        w, u, q, l, x = _point(RULE_POINTS[k], xs, frame, width)
-        w = w * RULE_WEIGHTS[k]
-        pj, g = _factors(q, l, x, n_even, n_max)
-        basis = (pj @ coef) * g[:, trig_col]
-        eu = eu + basis * (w * u)[:, None]
-        e = e + basis * w[:, None]
-        wu = wu + w * u
-        ws = ws + w
-    return eu, e, wu, ws
+def _basis(q, radius, n_even, n_max):
+    """The factorized basis at chart points q (F, 2) of a patch of radius L_M:
+    (P_j(2 t^2 - 1) (F, n_even), g (F, 2 n_max + 1)), a function of q alone."""
+    l = jnp.hypot(q[:, 0], q[:, 1])
+    return _factors(q, l, jnp.minimum(0.5 * np.pi * l / radius, 0.5 * np.pi), n_even, n_max)
 
 
 @partial(jax.jit, static_argnums=(5, 6))
-def face_derivatives(xs, tangents, frame, coef, trig_col, n_max, width):
-    """Derivatives of :func:`_face_terms` when vertex i of every face's parent moves
-    along its direction: ``tangents`` (F, 3, 3, 3), tangents[:, i] the motion of the
-    face's three corners it gives (the direction at corner i alone for a face of the
-    mesh, a barycentric share of it at each corner of a sub-face). Four arrays
-    (F, 3, r), (F, 3, r), (F, 3), (F, 3)."""
+def face_jet(xs, tangents, frame, coef, trig_col, n_max, width):
+    """The quadrature of one chunk of faces with its derivatives, in one pass.
 
-    def f(y):
-        return _face_terms(y, frame, coef, trig_col, n_max, width)
+    The integrand at a rule point depends on the vertices and on the patch frame
+    only through four scalars: the weight w, the height u and the chart point q.
+    Their tangents (3 vertex directions per face, 13 frame entries) are cheap; the
+    basis, the costly part, depends on q alone, so its derivative is taken in the
+    two directions of q and the chain rule is applied to it (forward mode through
+    the basis in every direction cost 5-8x more).
 
-    outs = [jax.jvp(f, (xs,), (tangents[:, i],))[1] for i in range(3)]
-    return tuple(jnp.stack([o[j] for o in outs], axis=1) for j in range(4))
+    Args:
+        xs: (F, 3, 3) corners; tangents: (F, 3, 3, 3), tangents[:, i] the motion of
+            the three corners when vertex i of the face's parent moves along its
+            direction (see :func:`patch_map`); frame, coef, trig_col, n_max, width:
+            as :func:`face_sums`.
+
+    Returns:
+        sums: (s_eu (r,), s_e (r,), s_wu (), s_w ()), as :func:`face_sums`;
+        per face: (d eu (F, 3, r), d e (F, 3, r), d wu (F, 3), d w (F, 3)), the
+        derivatives of each face's terms along its three vertex directions;
+        frame: (d s_eu (r, 13), d s_e (r, 13), d s_wu (13,), d s_w (13,)), the
+        derivatives of the sums with respect to c, e1, e2, nu, k.
+    """
+    n_even = coef.shape[0]
+    r = coef.shape[1]
+    f_n = xs.shape[0]
+    head, tail = frame[:13], frame[13:]
+    radius = frame[13]
+    t_vert = jnp.moveaxis(tangents, 1, 0)  # (3, F, 3, 3)
+    s_eu, s_e = jnp.zeros(r), jnp.zeros(r)
+    s_wu, s_w = jnp.zeros(()), jnp.zeros(())
+    d_eu, d_e = jnp.zeros((13, r)), jnp.zeros((13, r))
+    ds_wu, ds_w = jnp.zeros(13), jnp.zeros(13)
+    eu_d, e_d = jnp.zeros((3, f_n, r)), jnp.zeros((3, f_n, r))
+    wu_d, w_d = jnp.zeros((3, f_n)), jnp.zeros((3, f_n))
+    unit = jnp.stack([jnp.tile(jnp.array([1.0, 0.0]), (f_n, 1)),
+                      jnp.tile(jnp.array([0.0, 1.0]), (f_n, 1))])  # fmt: skip
+    for k in range(len(RULE_WEIGHTS)):
+
+        def scalars(y, h, beta=RULE_POINTS[k], rw=RULE_WEIGHTS[k]):
+            w, u, q, _, _ = _point(beta, y, jnp.concatenate([h, tail]), width)
+            return w * rw, u, q
+
+        (w, u, q), lin = jax.linearize(scalars, xs, head)
+        dw_v, du_v, dq_v = jax.vmap(lambda t, f=lin: f(t, jnp.zeros(13)))(t_vert)  # (3, F, ..)
+        dw_f, du_f, dq_f = jax.vmap(lambda h, f=lin: f(jnp.zeros_like(xs), h))(jnp.eye(13))
+        (pj, g), blin = jax.linearize(lambda qq: _basis(qq, radius, n_even, n_max), q)
+        dpj, dg = jax.vmap(blin)(unit)  # (2, F, n_even), (2, F, 2 n_max + 1)
+        # The basis at each point (F, r) and its derivatives along q (2, F, r).
+        pc, gc = pj @ coef, g[:, trig_col]
+        basis = pc * gc
+        bx = (dpj[0] @ coef) * gc + pc * dg[0][:, trig_col]
+        by = (dpj[1] @ coef) * gc + pc * dg[1][:, trig_col]
+        wu = w * u
+        s_eu = s_eu + wu @ basis
+        s_e = s_e + w @ basis
+        s_wu = s_wu + wu.sum()
+        s_w = s_w + w.sum()
+        # The frame's 13 directions: matrix products over the faces.
+        dwu_f = dw_f * u + w * du_f  # (13, F)
+        d_eu = d_eu + (dq_f[..., 0] * wu) @ bx + (dq_f[..., 1] * wu) @ by + dwu_f @ basis
+        d_e = d_e + (dq_f[..., 0] * w) @ bx + (dq_f[..., 1] * w) @ by + dw_f @ basis
+        ds_wu = ds_wu + dwu_f.sum(axis=1)
+        ds_w = ds_w + dw_f.sum(axis=1)
+        # Each face's terms along its three vertex directions.
+        dwu_v = dw_v * u + w * du_v  # (3, F)
+        eu_d = eu_d + ((dq_v[..., 0] * wu)[..., None] * bx + (dq_v[..., 1] * wu)[..., None] * by
+                       + dwu_v[..., None] * basis)  # fmt: skip
+        e_d = e_d + ((dq_v[..., 0] * w)[..., None] * bx + (dq_v[..., 1] * w)[..., None] * by
+                     + dw_v[..., None] * basis)  # fmt: skip
+        wu_d = wu_d + dwu_v
+        w_d = w_d + dw_v
+    sums = (s_eu, s_e, s_wu, s_w)
+    per_face = (jnp.moveaxis(eu_d, 0, 1), jnp.moveaxis(e_d, 0, 1), wu_d.T, w_d.T)
+    d_frame = (d_eu.T, d_e.T, ds_wu, ds_w)
+    return sums, per_face, d_frame
 
 
 def _chunks(xs_all, frame):
@@ -232,11 +285,12 @@ def patch_coefficients(xs_all, frame, n_max: int, width: float) -> np.ndarray:
     return (s_eu - s_e * (s_wu / s_w)) / (2 * np.pi)
 
 
-def patch_map(x, faces, patch, dirs, frame, n_max: int, width: float) -> PatchMap:
-    """The patch's :class:`PatchMap`: the derivative of its coefficients with respect
-    to the spheroidal heights of its vertices, with the patch frame held (the
-    embedder's step). ``x`` (n, 3) normalized positions, ``faces`` (m, 3),
-    ``patch`` the patch's face indices, ``dirs`` (n, 3) d x / d u per vertex."""
+def patch_derivatives(x, faces, patch, dirs, frame, n_max: int, width: float):
+    """The derivatives of a patch's coefficients: (:class:`PatchMap` with respect to
+    the motion of its vertices along ``dirs``, the patch frame held; (r, 13) with
+    respect to the frame's c, e1, e2, nu, k). ``x`` (n, 3) normalized positions,
+    ``faces`` (m, 3), ``patch`` the patch's face indices, ``dirs`` (n, 3) the
+    direction each vertex moves along. One quadrature pass (:func:`face_jet`)."""
     f = faces[patch]
     sub, parent, bary = refine(x[f], frame.radius)
     xs, n_pad = _chunks(sub, frame)
@@ -248,61 +302,32 @@ def patch_map(x, faces, patch, dirs, frame, n_max: int, width: float) -> PatchMa
     ds[: len(sub)] = np.where(share == 0.0, 0.0, share * dirs[corners][:, :, None, :])
     coef, trig_col = (jnp.asarray(t) for t in factor_tables(n_max))
     fv = jnp.asarray(frame_vector(frame))
-    vals = [[], [], [], []]
-    dvals = [[], [], [], []]
+    sums, per_face, d_frame = None, [[], [], [], []], None
     for i in range(0, n_pad, FACE_CHUNK):
-        xc = jnp.asarray(xs[i : i + FACE_CHUNK])
-        terms = _face_terms_jit(xc, fv, coef, trig_col, n_max, float(width))
-        ders = face_derivatives(
-            xc, jnp.asarray(ds[i : i + FACE_CHUNK]), fv, coef, trig_col, n_max, float(width)
-        )
+        s, pf, dfr = face_jet(
+            jnp.asarray(xs[i : i + FACE_CHUNK]), jnp.asarray(ds[i : i + FACE_CHUNK]), fv, coef,
+            trig_col, n_max, float(width),
+        )  # fmt: skip
+        s, dfr = [np.asarray(t) for t in s], [np.asarray(t) for t in dfr]
+        sums = s if sums is None else [a + b for a, b in zip(sums, s, strict=True)]
+        d_frame = dfr if d_frame is None else [a + b for a, b in zip(d_frame, dfr, strict=True)]
         for j in range(4):
-            vals[j].append(np.asarray(terms[j]))
-            dvals[j].append(np.asarray(ders[j]))
-    vals = [np.concatenate(v)[: len(sub)] for v in vals]
-    dvals = [np.concatenate(v)[: len(sub)] for v in dvals]
-    sums = [v.sum(axis=0) for v in vals]
+            per_face[j].append(np.asarray(pf[j]))
     s_eu, s_e, s_wu, s_w = sums
-    d_eu, d_e, d_wu, d_w = dvals  # (F, 3, r), (F, 3, r), (F, 3), (F, 3)
-    # d coeffs = (d_eu - d_e ubar - s_e d_ubar) / 2 pi, ubar = s_wu / s_w.
     ubar = s_wu / s_w
+    # d coeffs = (d_eu - d_e ubar - s_e d_ubar) / 2 pi, ubar = s_wu / s_w.
+    d_eu, d_e, d_wu, d_w = (np.concatenate(v)[: len(sub)] for v in per_face)
     d_ubar = (d_wu - ubar * d_w) / s_w  # (F, 3)
     per_corner = (d_eu - d_e * ubar - d_ubar[..., None] * s_e) / (2 * np.pi)  # (F, 3, r)
     columns, inv = np.unique(corners.ravel(), return_inverse=True)
     mat = np.zeros((len(columns), per_corner.shape[-1]))
     np.add.at(mat, inv, per_corner.reshape(-1, per_corner.shape[-1]))
-    return PatchMap(columns=columns, matrix=mat.T.copy())
+    f_eu, f_e, f_wu, f_w = d_frame
+    f_ubar = (f_wu - ubar * f_w) / s_w
+    sens = (f_eu - f_e * ubar - np.outer(s_e, f_ubar)) / (2 * np.pi)
+    return PatchMap(columns=columns, matrix=mat.T.copy()), sens
 
 
-_face_terms_jit = jax.jit(_face_terms, static_argnums=(4, 5))
-
-
-@partial(jax.jit, static_argnums=(4, 5))
-def _frame_jacobian(xs, frame, coef, trig_col, n_max, width):
-    """Forward-mode derivatives of :func:`face_sums` with respect to the first 13
-    entries of ``frame`` (c, e1, e2, nu, k): four arrays (r, 13), (r, 13), (13,), (13,)."""
-
-    def f(head):
-        return face_sums(xs, jnp.concatenate([head, frame[13:]]), coef, trig_col, n_max, width)
-
-    return jax.jacfwd(f)(frame[:13])
-
-
-def frame_sensitivity(xs_all, frame, n_max: int, width: float) -> np.ndarray:
-    """d coeffs / d (c, e1, e2, nu, k) (r, 13) of a patch from its faces' corners."""
-    xs, n_pad = _chunks(refine(xs_all, frame.radius)[0], frame)
-    coef, trig_col = (jnp.asarray(t) for t in factor_tables(n_max))
-    fv = jnp.asarray(frame_vector(frame))
-    sums = None
-    ders = None
-    for i in range(0, n_pad, FACE_CHUNK):
-        xc = jnp.asarray(xs[i : i + FACE_CHUNK])
-        v = [np.asarray(a) for a in face_sums(xc, fv, coef, trig_col, n_max, float(width))]
-        d = [np.asarray(a) for a in _frame_jacobian(xc, fv, coef, trig_col, n_max, float(width))]
-        sums = v if sums is None else [a + b for a, b in zip(sums, v, strict=True)]
-        ders = d if ders is None else [a + b for a, b in zip(ders, d, strict=True)]
-    s_eu, s_e, s_wu, s_w = sums
-    d_eu, d_e, d_wu, d_w = ders
-    ubar = s_wu / s_w
-    d_ubar = (d_wu - ubar * d_w) / s_w
-    return (d_eu - d_e * ubar - np.outer(s_e, d_ubar)) / (2 * np.pi)
+def patch_map(x, faces, patch, dirs, frame, n_max: int, width: float) -> PatchMap:
+    """The :class:`PatchMap` of :func:`patch_derivatives` alone."""
+    return patch_derivatives(x, faces, patch, dirs, frame, n_max, width)[0]
