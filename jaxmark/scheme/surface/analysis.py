@@ -195,6 +195,17 @@ class SurfaceAnalyzer:
         p = self.params
         patches = []
         edges = surface.vertices[self.boundary_edges]  # (E, 2, 3)
+
+        def separation(c, r):
+            """Why a centre c of radius r is skipped ("separation": too near an accepted
+            patch), or None."""
+            for q in patches:
+                if np.linalg.norm(c - q.frame.centre) < p.min_centre_separation * (
+                    r + q.frame.radius
+                ):
+                    return "separation"
+            return None
+
         for j in range(p.n_candidates):
             hits = surface.line_hits(cand.points[j], dirs[j])  # the same at every scale
             for scale in PATCH_SCALES:
@@ -207,18 +218,13 @@ class SurfaceAnalyzer:
                     r,
                     p.min_coherence,
                     hits,
+                    separation,  # tested as soon as the centre is known
                 )
                 if isinstance(fr, str):
                     continue
-                if any(
-                    np.linalg.norm(fr.centre - q.frame.centre)
-                    < p.min_centre_separation * (fr.radius + q.frame.radius)
-                    for q in patches
-                ):
-                    continue
-                # A patch that reaches an open boundary has a truncated chart and a
-                # free rim the volume's closing cones pin: on the relief plate two
-                # such patches kept the loop at D_L 0.92 after 12 iterations.
+                # A patch that reaches an open boundary has a truncated chart and a free
+                # rim the volume's closing cones pin: on the relief plate two such patches
+                # kept the loop at D_L 0.92 after 12 iterations.
                 if len(edges):
                     gap = segment_distance(fr.centre, edges) / fr.radius
                     if gap < 1.0 - BOUNDARY_MARGIN:

@@ -282,13 +282,22 @@ def face_adjacency(faces: np.ndarray, n_vertices: int) -> sp.csr_matrix:
 
 
 def place_frame(
-    surface: Surface, point, direction, reference, radius: float, min_coherence: float, hits=None
+    surface: Surface,
+    point,
+    direction,
+    reference,
+    radius: float,
+    min_coherence: float,
+    hits=None,
+    centre_test=None,
 ):
     """Steps 2-6 of the module docstring for one candidate (its key point, the unit
     direction of its line, see :func:`line_directions`, and its reference): a
     PatchFrame, or the reason (a short string) it was skipped. ``hits``: the line's
     crossings (:meth:`Surface.line_hits`), which do not depend on the radius, when
-    the caller tries several."""
+    the caller tries several. ``centre_test(c, radius)``: the caller's own tests of
+    the centre (None, or its reason to skip), run as soon as the centre is known, so
+    that a candidate the caller would reject costs no normal and no curvature fit."""
     s = WINDOW * radius
     r = direction
     if not np.linalg.norm(r) > 0.5:
@@ -311,6 +320,10 @@ def place_frame(
         if abs(cos_a) < MIN_INCIDENCE:
             return "grazing"
         c = point + ((cw - point) @ nu) / cos_a * r
+    if centre_test is not None:
+        reason = centre_test(c, radius)
+        if reason is not None:
+            return reason
     hit = surface.line_hit(c, nu, 2.0 * radius)
     if hit is None:
         return "no surface along the normal"
