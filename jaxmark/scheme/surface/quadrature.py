@@ -61,6 +61,9 @@ from jaxmark.scheme.sampling import _point_weight as point_weight
 from jaxmark.scheme.surface.charts import chart_xy_jax
 
 FACE_CHUNK = 4096
+JET_CHUNK = 512
+"""Faces per call of :func:`face_jet`: small patches are padded less (the derivatives need
+not follow the coefficients' own chunks, :data:`FACE_CHUNK`, which fix their bits)."""
 MAX_EDGE = 0.1
 MAX_LEVEL = 3
 
@@ -173,29 +176,30 @@ def _basis(q, radius, n_even, n_max):
     return _factors(q, l, jnp.minimum(0.5 * np.pi * l / radius, 0.5 * np.pi), n_even, n_max)
 
 
-@partial(jax.jit, static_argnums=(5, 6))
-def face_jet(xs, tangents, frame, coef, trig_col, n_max, width):
-    """The quadrature of one chunk of faces with its derivatives, in one pass.
+@partial(jax.jit, static_argnums=(6, 7))
+def face_jet(xs, tangents, frame, ubar, coef, trig_col, n_max, width):
+    """The derivatives of one chunk's quadrature, in one pass.
 
     The integrand at a rule point depends on the vertices and on the patch frame
     only through four scalars: the weight w, the height u and the chart point q.
     Their tangents (3 vertex directions per face, 13 frame entries) are cheap; the
     basis, the costly part, depends on q alone, so its derivative is taken in the
     two directions of q and the chain rule is applied to it (forward mode through
-    the basis in every direction cost 5-8x more).
+    the basis in every direction cost 5-8x more). With the patch's mean height ubar
+    given (:func:`face_sums`, a first pass), the two sums the coefficients take,
+    s_eu - ubar s_e = sum e w (u - ubar), are differentiated as one.
 
     Args:
         xs: (F, 3, 3) corners; tangents: (F, 3, 3, 3), tangents[:, i] the motion of
             the three corners when vertex i of the face's parent moves along its
-            direction (see :func:`patch_map`); frame, coef, trig_col, n_max, width:
-            as :func:`face_sums`.
+            direction (see :func:`patch_derivatives`); ubar: the patch's mean height
+            s_wu / s_w; frame, coef, trig_col, n_max, width: as :func:`face_sums`.
 
     Returns:
-        sums: (s_eu (r,), s_e (r,), s_wu (), s_w ()), as :func:`face_sums`;
-        per face: (d eu (F, 3, r), d e (F, 3, r), d wu (F, 3), d w (F, 3)), the
-        derivatives of each face's terms along its three vertex directions;
-        frame: (d s_eu (r, 13), d s_e (r, 13), d s_wu (13,), d s_w (13,)), the
-        derivatives of the sums with respect to c, e1, e2, nu, k.
+        per face: (d h (F, 3, r), d wu (F, 3), d w (F, 3)), h = e w (u - ubar), the
+        derivatives of each face's terms along its three vertex directions (ubar held);
+        frame: (d h (r, 13), d s_wu (13,), d s_w (13,)), the same of the chunk's sums
+        with respect to c, e1, e2, nu, k.
     """
     n_even = coef.shape[0]
     r = coef.shape[1]
@@ -203,12 +207,8 @@ def face_jet(xs, tangents, frame, coef, trig_col, n_max, width):
     head, tail = frame[:13], frame[13:]
     radius = frame[13]
     t_vert = jnp.moveaxis(tangents, 1, 0)  # (3, F, 3, 3)
-    s_eu, s_e = jnp.zeros(r), jnp.zeros(r)
-    s_wu, s_w = jnp.zeros(()), jnp.zeros(())
-    d_eu, d_e = jnp.zeros((13, r)), jnp.zeros((13, r))
-    ds_wu, ds_w = jnp.zeros(13), jnp.zeros(13)
-    eu_d, e_d = jnp.zeros((3, f_n, r)), jnp.zeros((3, f_n, r))
-    wu_d, w_d = jnp.zeros((3, f_n)), jnp.zeros((3, f_n))
+    d_h, ds_wu, ds_w = jnp.zeros((13, r)), jnp.zeros(13), jnp.zeros(13)
+    h_d, wu_d, w_d = jnp.zeros((3, f_n, r)), jnp.zeros((3, f_n)), jnp.zeros((3, f_n))
     unit = jnp.stack([jnp.tile(jnp.array([1.0, 0.0]), (f_n, 1)),
                       jnp.tile(jnp.array([0.0, 1.0]), (f_n, 1))])  # fmt: skip
     for k in range(len(RULE_WEIGHTS)):
@@ -227,37 +227,27 @@ def face_jet(xs, tangents, frame, coef, trig_col, n_max, width):
         basis = pc * gc
         bx = (dpj[0] @ coef) * gc + pc * dg[0][:, trig_col]
         by = (dpj[1] @ coef) * gc + pc * dg[1][:, trig_col]
-        wu = w * u
-        s_eu = s_eu + wu @ basis
-        s_e = s_e + w @ basis
-        s_wu = s_wu + wu.sum()
-        s_w = s_w + w.sum()
+        wc = w * (u - ubar)
         # The frame's 13 directions: matrix products over the faces.
-        dwu_f = dw_f * u + w * du_f  # (13, F)
-        d_eu = d_eu + (dq_f[..., 0] * wu) @ bx + (dq_f[..., 1] * wu) @ by + dwu_f @ basis
-        d_e = d_e + (dq_f[..., 0] * w) @ bx + (dq_f[..., 1] * w) @ by + dw_f @ basis
-        ds_wu = ds_wu + dwu_f.sum(axis=1)
+        dwc_f = dw_f * (u - ubar) + w * du_f  # (13, F)
+        d_h = d_h + (dq_f[..., 0] * wc) @ bx + (dq_f[..., 1] * wc) @ by + dwc_f @ basis
+        ds_wu = ds_wu + (dw_f * u + w * du_f).sum(axis=1)
         ds_w = ds_w + dw_f.sum(axis=1)
         # Each face's terms along its three vertex directions.
-        dwu_v = dw_v * u + w * du_v  # (3, F)
-        eu_d = eu_d + ((dq_v[..., 0] * wu)[..., None] * bx + (dq_v[..., 1] * wu)[..., None] * by
-                       + dwu_v[..., None] * basis)  # fmt: skip
-        e_d = e_d + ((dq_v[..., 0] * w)[..., None] * bx + (dq_v[..., 1] * w)[..., None] * by
-                     + dw_v[..., None] * basis)  # fmt: skip
-        wu_d = wu_d + dwu_v
+        dwc_v = dw_v * (u - ubar) + w * du_v  # (3, F)
+        h_d = h_d + ((dq_v[..., 0] * wc)[..., None] * bx + (dq_v[..., 1] * wc)[..., None] * by
+                     + dwc_v[..., None] * basis)  # fmt: skip
+        wu_d = wu_d + dw_v * u + w * du_v
         w_d = w_d + dw_v
-    sums = (s_eu, s_e, s_wu, s_w)
-    per_face = (jnp.moveaxis(eu_d, 0, 1), jnp.moveaxis(e_d, 0, 1), wu_d.T, w_d.T)
-    d_frame = (d_eu.T, d_e.T, ds_wu, ds_w)
-    return sums, per_face, d_frame
+    return (jnp.moveaxis(h_d, 0, 1), wu_d.T, w_d.T), (d_h.T, ds_wu, ds_w)
 
 
-def _chunks(xs_all, frame):
-    """Corners padded to whole chunks; padding faces collapse to a point at 2 L_M
-    from the centre (zero area, outside the patch, away from the chart's origin
-    where its derivatives grow without bound)."""
+def _chunks(xs_all, frame, size=FACE_CHUNK):
+    """Corners padded to whole chunks of ``size`` faces; padding faces collapse to a
+    point at 2 L_M from the centre (zero area, outside the patch, away from the chart's
+    origin where its derivatives grow without bound)."""
     n_f = len(xs_all)
-    n_pad = max(1, -(-n_f // FACE_CHUNK)) * FACE_CHUNK
+    n_pad = max(1, -(-n_f // size)) * size
     xs = np.empty((n_pad, 3, 3))
     xs[:n_f] = xs_all
     xs[n_f:] = frame.centre + 2.0 * frame.radius * frame.e1
@@ -290,10 +280,11 @@ def patch_derivatives(x, faces, patch, dirs, frame, n_max: int, width: float):
     the motion of its vertices along ``dirs``, the patch frame held; (r, 13) with
     respect to the frame's c, e1, e2, nu, k). ``x`` (n, 3) normalized positions,
     ``faces`` (m, 3), ``patch`` the patch's face indices, ``dirs`` (n, 3) the
-    direction each vertex moves along. One quadrature pass (:func:`face_jet`)."""
+    direction each vertex moves along. Two quadrature passes: the sums
+    (:func:`face_sums`, for the mean height), then their derivatives (:func:`face_jet`)."""
     f = faces[patch]
     sub, parent, bary = refine(x[f], frame.radius)
-    xs, n_pad = _chunks(sub, frame)
+    xs, n_pad = _chunks(sub, frame, JET_CHUNK)
     corners = f[parent]  # (S, 3): the vertices whose motion moves each sub-face
     # tangents[s, i, j]: corner j of sub-face s moves by bary[s, j, i] d_i (exact zeros
     # off a face's own corner, so that an unrefined face sees what it always did).
@@ -302,29 +293,28 @@ def patch_derivatives(x, faces, patch, dirs, frame, n_max: int, width: float):
     ds[: len(sub)] = np.where(share == 0.0, 0.0, share * dirs[corners][:, :, None, :])
     coef, trig_col = (jnp.asarray(t) for t in factor_tables(n_max))
     fv = jnp.asarray(frame_vector(frame))
-    sums, per_face, d_frame = None, [[], [], [], []], None
-    for i in range(0, n_pad, FACE_CHUNK):
-        s, pf, dfr = face_jet(
-            jnp.asarray(xs[i : i + FACE_CHUNK]), jnp.asarray(ds[i : i + FACE_CHUNK]), fv, coef,
-            trig_col, n_max, float(width),
-        )  # fmt: skip
-        s, dfr = [np.asarray(t) for t in s], [np.asarray(t) for t in dfr]
-        sums = s if sums is None else [a + b for a, b in zip(sums, s, strict=True)]
-        d_frame = dfr if d_frame is None else [a + b for a, b in zip(d_frame, dfr, strict=True)]
-        for j in range(4):
-            per_face[j].append(np.asarray(pf[j]))
-    s_eu, s_e, s_wu, s_w = sums
+    chunks = [jnp.asarray(xs[i : i + JET_CHUNK]) for i in range(0, n_pad, JET_CHUNK)]
+    parts = [face_sums(xc, fv, coef, trig_col, n_max, float(width)) for xc in chunks]
+    _, s_e, s_wu, s_w = (sum(np.asarray(p_[j]) for p_ in parts) for j in range(4))
     ubar = s_wu / s_w
-    # d coeffs = (d_eu - d_e ubar - s_e d_ubar) / 2 pi, ubar = s_wu / s_w.
-    d_eu, d_e, d_wu, d_w = (np.concatenate(v)[: len(sub)] for v in per_face)
+    per_face, d_frame = [[], [], []], None
+    for k, xc in enumerate(chunks):
+        ds_k = jnp.asarray(ds[k * JET_CHUNK : (k + 1) * JET_CHUNK])
+        pf, dfr = face_jet(xc, ds_k, fv, ubar, coef, trig_col, n_max, float(width))
+        dfr = [np.asarray(t) for t in dfr]
+        d_frame = dfr if d_frame is None else [a + b for a, b in zip(d_frame, dfr, strict=True)]
+        for j in range(3):
+            per_face[j].append(np.asarray(pf[j]))
+    # d coeffs = (d (s_eu - ubar s_e) - s_e d ubar) / 2 pi, d ubar = (d s_wu - ubar d s_w) / s_w.
+    d_h, d_wu, d_w = (np.concatenate(v)[: len(sub)] for v in per_face)
     d_ubar = (d_wu - ubar * d_w) / s_w  # (F, 3)
-    per_corner = (d_eu - d_e * ubar - d_ubar[..., None] * s_e) / (2 * np.pi)  # (F, 3, r)
+    per_corner = (d_h - d_ubar[..., None] * s_e) / (2 * np.pi)  # (F, 3, r)
     columns, inv = np.unique(corners.ravel(), return_inverse=True)
     mat = np.zeros((len(columns), per_corner.shape[-1]))
     np.add.at(mat, inv, per_corner.reshape(-1, per_corner.shape[-1]))
-    f_eu, f_e, f_wu, f_w = d_frame
+    f_h, f_wu, f_w = d_frame
     f_ubar = (f_wu - ubar * f_w) / s_w
-    sens = (f_eu - f_e * ubar - np.outer(s_e, f_ubar)) / (2 * np.pi)
+    sens = (f_h - np.outer(s_e, f_ubar)) / (2 * np.pi)
     return PatchMap(columns=columns, matrix=mat.T.copy()), sens
 
 
