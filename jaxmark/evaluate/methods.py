@@ -252,12 +252,20 @@ class SpheroidalMethod:
 
     def prepare(self, vertices, faces):
         # The analyzer ``params.analysis`` names, as ``detect`` uses it (the smoothed
-        # analyzer here would detect a surface-analysis mark at chance).
-        an = scheme.analyzer_for(len(vertices), np.asarray(faces), self.params)
-        x = np.array(np.asarray(vertices)[an.vertices])
-        return _Prepared(an, x, an.prepare(x))
+        # analyzer here would detect a surface-analysis mark at chance). A suspect that
+        # cannot be analysed at all (fewer than 200 vertices left after 97.5%
+        # simplification, no chart) is a failed detection for every key, as a key that
+        # places no patch is: its PatchError is kept and raised by each detection.
+        try:
+            an = scheme.analyzer_for(len(vertices), np.asarray(faces), self.params)
+            x = np.array(np.asarray(vertices)[an.vertices])
+            return _Prepared(an, x, an.prepare(x))
+        except PatchError as exc:
+            return _Prepared(None, None, exc)
 
     def _detect(self, prepared: _Prepared, streams):
+        if prepared.analyzer is None:
+            raise prepared.prepared
         a = prepared.analyzer.analyze(prepared.x, streams, require_all=False,
                                       prepared=prepared.prepared, with_maps=False)  # fmt: skip
         return a, scheme.detection_from_coeffs(a.coeffs, a.patch_ids, streams, self.params)

@@ -83,8 +83,8 @@ class PatchError(ValueError):
 
 def largest_component(n_vertices: int, faces: np.ndarray):
     """(vertex indices in the mesh, faces re-indexed to them) of the largest connected
-    component (by faces), which the scheme analyses and marks; a ValueError when it
-    has fewer than 200 vertices."""
+    component (by faces), which the scheme analyses and marks; a :class:`PatchError`
+    (a ValueError) when it has fewer than 200 vertices: no patch can be placed."""
     faces = np.asarray(faces, dtype=np.int64)
     labels = connected_components(n_vertices, faces)
     face_label = labels[faces[:, 0]]
@@ -94,7 +94,7 @@ def largest_component(n_vertices: int, faces: np.ndarray):
     remap = np.full(n_vertices, -1, dtype=np.int64)
     remap[vertices] = np.arange(len(vertices))
     if len(vertices) < 200:
-        raise ValueError(
+        raise PatchError(
             f"mesh has {len(vertices)} vertices in its largest component; "
             "the scheme needs at least 200"
         )

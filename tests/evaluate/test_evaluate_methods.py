@@ -172,3 +172,24 @@ def test_the_tuner_refuses_the_surface_analysis():
     v, f = zoo_mesh("coarse")
     with pytest.raises(ValueError, match="smoothed analysis only"):
         build_problem((v, f), "k", jaxmark.Params(analysis="surface"))
+
+
+def test_a_suspect_too_small_to_analyse_is_a_failed_detection():
+    """A suspect with fewer than 200 vertices left (simplification 97.5% of a small
+    mesh) cannot be analysed: every detection on it fails (D = NaN, not watermarked,
+    the reason kept), as a key that places no patch does, instead of ending the job."""
+    import math
+
+    from jaxmark.evaluate.methods import SpheroidalMethod
+
+    v, f = jaxmark.bumpy_blob(subdivisions=2)  # 162 vertices
+    method = SpheroidalMethod(jaxmark.Params(n_patches=3, n_high=8))
+    prepared = method.prepare(v, f)
+    found = method.detect(prepared, method.key("k"))
+    assert math.isnan(found.fields["d_low"]) and found.fields["watermarked"] is False
+    assert "needs at least 200" in found.error
+    rows, extra = method.detect_many(prepared, [b"a", b"b"])
+    assert len(rows) == 2 and extra["n_patch_errors"] == 2
+    assert all(math.isnan(r["d_low"]) for r in rows)
+    d, lp, _ = method.score(found, 10, 0)
+    assert len(d) == 0 and len(lp) == 0
