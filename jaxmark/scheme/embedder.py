@@ -7,7 +7,13 @@ itself moves the smoothed copy, the normalization and the charts. Here
 embedding solves for the mesh whose blind analysis lands on the targets:
 
 * targets: the lattice points of eq. 49, fixed once from the analysis of the
-  original mesh (coefficients below t_min keep their value);
+  original mesh (coefficients below t_min keep their value). A patch is a candidate
+  at a scale (:class:`PatchRegistry`): where an iterate's blind layout places a
+  candidate at another scale
+  (the watermark moved one of its decisions across its threshold), that patch takes
+  its own targets from its first coefficients. Keyed by the candidate alone, its
+  targets were another patch's: the fandisk at c = 0.02 (bench key 0, a fold share
+  0.00998 against 0.01) oscillated for 12 iterations (D_L 0.958); now 3 (D_L 1.0);
 * step: with the current analysis (charts frozen), coefficients are exactly
   linear in the vertices' u, c = B u; the step is the minimum-norm change of u
   (in the vertex-area metric) that hits every target of every patch at once,
@@ -20,8 +26,8 @@ embedding solves for the mesh whose blind analysis lands on the targets:
   with Anderson acceleration of the fixed-point map, until the blind detector
   itself reports D_L and D_H above ``params.target_ratio``. The step keeps B
   and its factorized Gram matrix from the first analysis (a chord method:
-  B is rebuilt only when the iterate places a different set of patches or
-  the last step lost ground), so that an iteration costs one blind analysis
+  B is rebuilt only when the iterate places other patches, candidates or radii,
+  or the last step lost ground), so that an iteration costs one blind analysis
   and no more. With the surface analysis the maps also run through the patch
   frames, and extra rows keep the volume moments (the frame's data) fixed;
 * degrees of freedom: a patch whose vertices cannot move all its coefficients
@@ -156,6 +162,31 @@ def aimed_rows(block: np.ndarray, degrees: np.ndarray, n_low: int) -> np.ndarray
     return degrees <= n_low
 
 
+SAME_PATCH = 0.05
+"""Two patches of one candidate are the same patch when their radii differ by less than
+this share: the layouts' scales are 15% or more apart, while the smoothed analysis'
+radius unit (its surface area) moves by about 1e-4 from one iterate to the next."""
+
+
+class PatchRegistry:
+    """The patches the closed loop has met, a patch being a candidate at a scale:
+    :meth:`identities` gives each patch of an analysis a stable (candidate, n) key."""
+
+    def __init__(self):
+        self._radii: dict[int, list[float]] = {}
+
+    def identities(self, a) -> list:
+        out = []
+        for j, r in zip(a.patch_ids, a.radii, strict=True):
+            seen = self._radii.setdefault(int(j), [])
+            n = next((n for n, r0 in enumerate(seen) if abs(r - r0) < SAME_PATCH * r0), None)
+            if n is None:
+                seen.append(float(r))
+                n = len(seen) - 1
+            out.append((int(j), n))
+        return out
+
+
 def closed_loop(analyzer: LoopAnalyzer, x0: np.ndarray, streams, verbose=None):
     """Embed into positions x0 (n, 3) of ``analyzer``'s vertices; returns (x, trace)."""
     p = analyzer.params
@@ -163,16 +194,20 @@ def closed_loop(analyzer: LoopAnalyzer, x0: np.ndarray, streams, verbose=None):
     w_all = watermarks(streams, p)
     a = analyzer.analyze(x0, streams)
     mass = vertex_areas(a.frame.apply(x0), analyzer.faces)
-    targets: dict[int, np.ndarray] = {}
-    aims: dict[int, np.ndarray] = {}  # candidate id -> rows its step aims at
+    # A patch is its candidate AND its radius: the blind layout may place a candidate
+    # at another scale on an iterate (the watermark moved one of its decisions across
+    # its threshold), and that is another patch, with its own coefficients.
+    targets: dict[tuple, np.ndarray] = {}
+    aims: dict[tuple, np.ndarray] = {}  # patch -> rows its step aims at
     degrees = degrees_orders(p.n_high)[0][rows]
     cvec = strengths(p)
 
-    def target_for(j, coeffs):
-        if j not in targets:
-            t, moved = (np.asarray(v) for v in embed_coefficients(coeffs, w_all[j], cvec, p.t_min))
-            targets[j] = np.where(moved, t, coeffs)
-        return targets[j]
+    def target_for(ident, coeffs):
+        if ident not in targets:
+            w = w_all[ident[0]]
+            t, moved = (np.asarray(v) for v in embed_coefficients(coeffs, w, cvec, p.t_min))
+            targets[ident] = np.where(moved, t, coeffs)
+        return targets[ident]
 
     trace = EmbedTrace([], [], [], [])
     x = x0.copy()
@@ -180,7 +215,8 @@ def closed_loop(analyzer: LoopAnalyzer, x0: np.ndarray, streams, verbose=None):
     budget = displacement_budget(p, float(np.max(a.radii)))
     step_cap = 0.5 * budget
     hist_x, hist_g = [], []
-    solver = None
+    solver, solver_idents = None, None
+    registry = PatchRegistry()
     last_score = -np.inf
     for it in range(p.max_iterations + 1):
         if it > 0:
@@ -189,11 +225,11 @@ def closed_loop(analyzer: LoopAnalyzer, x0: np.ndarray, streams, verbose=None):
             # Gauss-Newton step; B moves little from one iterate to the next).
             a = analyzer.analyze(x, streams, with_maps=False)
         stats = ratios(a.coeffs, w_all[a.patch_ids], p)
+        idents = registry.identities(a)
         resid = np.stack(
-            [target_for(j, a.coeffs[k])[rows] - a.coeffs[k, rows]
-             for k, j in enumerate(a.patch_ids)]
-        )  # fmt: skip
-        aim = np.stack([aims.get(j, np.ones(len(rows), bool)) for j in a.patch_ids])
+            [target_for(i, a.coeffs[k])[rows] - a.coeffs[k, rows] for k, i in enumerate(idents)]
+        )
+        aim = np.stack([aims.get(i, np.ones(len(rows), bool)) for i in idents])
         # The stopping test counts the rows a patch does not aim at as met.
         met = stats
         if not aim.all():
@@ -202,7 +238,7 @@ def closed_loop(analyzer: LoopAnalyzer, x0: np.ndarray, streams, verbose=None):
             met = ratios(on_target, w_all[a.patch_ids], p)
         score = min(float(met.d_low), float(np.nan_to_num(met.d_high, nan=1.0)))
         resid = resid * aim
-        tmag = np.stack([np.abs(targets[j][rows]) for j in a.patch_ids])
+        tmag = np.stack([np.abs(targets[i][rows]) for i in idents])
         big = (tmag >= p.t_min) & aim
         rel = float(np.max(np.abs(resid[big]) / tmag[big])) if big.any() else 0.0
         trace.d_low.append(float(stats.d_low))
@@ -222,15 +258,16 @@ def closed_loop(analyzer: LoopAnalyzer, x0: np.ndarray, streams, verbose=None):
         # B is rebuilt when the patches differ from the solver's, and when the last
         # step lost ground (the chord has drifted too far from this iterate).
         stale = solver is not None and len(trace.d_low) > 1 and score < last_score
-        if solver is None or stale or not np.array_equal(solver.patch_ids, a.patch_ids):
+        if solver is None or stale or solver_idents != idents:
             a = analyzer.with_maps(a)
             solver = GramSolver(a, mass, len(rows), analyzer.frame_constraints(a))
+            solver_idents = idents
             # Each patch's aim is decided once, from the first maps that place it
             # (the solver leaves the other rows' residuals out of the step).
-            for k, j in enumerate(a.patch_ids):
-                if j not in aims:
-                    aims[j] = aimed_rows(solver.block(k), degrees, p.n_low)
-            solver.aim(np.stack([aims[j] for j in a.patch_ids]))
+            for k, i in enumerate(idents):
+                if i not in aims:
+                    aims[i] = aimed_rows(solver.block(k), degrees, p.n_low)
+            solver.aim(np.stack([aims[i] for i in idents]))
         last_score = score
         g, du = solver.step(a, resid, p.eps, x, step_cap, analyzer.step_directions(a))
         trace.rms_step.append(float(np.sqrt(np.mean(du**2))))

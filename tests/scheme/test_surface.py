@@ -393,3 +393,23 @@ def test_frame_derivative_holds_the_first_centre(analysed):
         assert np.all(np.asarray(near) == 0.0)
         assert np.abs(np.asarray(win)[:3]).max() > 1e-3  # the centre follows the window
         assert np.all(np.isfinite(np.asarray(fit)))
+
+
+def test_a_candidate_at_another_scale_is_another_patch():
+    """The closed loop keys targets, aims and maps by patch, a candidate at a scale:
+    the radius unit's drift between iterates (1e-4) keeps the patch, a layout that
+    placed the candidate at its next scale (15% smaller) makes a new one."""
+    from types import SimpleNamespace
+
+    from jaxmark.scheme.embedder import PatchRegistry
+
+    reg = PatchRegistry()
+
+    def layout(radii):
+        return SimpleNamespace(patch_ids=np.array([3, 5]), radii=np.array(radii))
+
+    first = reg.identities(layout([0.30, 0.25]))
+    assert reg.identities(layout([0.30003, 0.24998])) == first
+    flipped = reg.identities(layout([0.30, 0.25 * 0.85]))
+    assert flipped[0] == first[0] and flipped[1] != first[1]
+    assert reg.identities(layout([0.3, 0.25])) == first  # and back
