@@ -9,11 +9,11 @@ embedding solves for the mesh whose blind analysis lands on the targets:
 * targets: the lattice points of eq. 49, fixed once from the analysis of the
   original mesh (coefficients below t_min keep their value). A patch is a candidate
   at a scale (:class:`PatchRegistry`): where an iterate's blind layout places a
-  candidate at another scale
-  (the watermark moved one of its decisions across its threshold), that patch takes
-  its own targets from its first coefficients. Keyed by the candidate alone, its
-  targets were another patch's: the fandisk at c = 0.02 (bench key 0, a fold share
-  0.00998 against 0.01) oscillated for 12 iterations (D_L 0.958); now 3 (D_L 1.0);
+  candidate at another scale (the watermark moved one of its decisions across its
+  threshold), that patch takes its own targets from its first coefficients. Keyed
+  by the candidate alone, its targets were another patch's: the fandisk at c = 0.02
+  (bench key 0, a fold share 0.00998 against 0.01) oscillated for 12 iterations
+  (D_L 0.958); now 3 (D_L 1.0);
 * step: with the current analysis (charts frozen), coefficients are exactly
   linear in the vertices' u, c = B u; the step is the minimum-norm change of u
   (in the vertex-area metric) that hits every target of every patch at once,
@@ -194,9 +194,7 @@ def closed_loop(analyzer: LoopAnalyzer, x0: np.ndarray, streams, verbose=None):
     w_all = watermarks(streams, p)
     a = analyzer.analyze(x0, streams)
     mass = vertex_areas(a.frame.apply(x0), analyzer.faces)
-    # A patch is its candidate AND its radius: the blind layout may place a candidate
-    # at another scale on an iterate (the watermark moved one of its decisions across
-    # its threshold), and that is another patch, with its own coefficients.
+    # Keyed by patch, a candidate at a scale (PatchRegistry; the module docstring).
     targets: dict[tuple, np.ndarray] = {}
     aims: dict[tuple, np.ndarray] = {}  # patch -> rows its step aims at
     degrees = degrees_orders(p.n_high)[0][rows]
@@ -309,7 +307,6 @@ class GramSolver:
 
     def __init__(self, a, mass, n_rows, constraints=None):
         maps = a.maps
-        self.patch_ids = np.array(a.patch_ids)
         self.maps = maps
         self.n_rows = n_rows
         self.minv = [1.0 / mass[m.columns] for m in maps]

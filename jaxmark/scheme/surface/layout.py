@@ -171,11 +171,7 @@ class Surface:
                 jnp.asarray(self.point_area),
                 jnp.asarray(np.ascontiguousarray(self.normal.T)),
             )
-        n = support_size(len(idx))
-        full = np.full(n, idx[0], dtype=np.int64)
-        full[: len(idx)] = idx
-        mask = np.zeros(n)
-        mask[: len(idx)] = 1.0
+        full, mask = padded_support(idx)
         sums = _window_sums(*self._device, jnp.asarray(full), jnp.asarray(mask), c, float(s))
         mean, nvec, wsum = (np.asarray(t) for t in sums)
         norm = np.linalg.norm(nvec)
@@ -427,8 +423,8 @@ def window_jacobian(near, win, point, direction, reference, radius):
     def f(tn, tw):
         return window_of_surface((tn, near[1]), (tw, win[1]), point, direction, reference, radius)
 
-    head = f(near[0], win[0])
-    jn, jw = jax.jacrev(f, argnums=(0, 1))(near[0], win[0])
+    head, pullback = jax.vjp(f, near[0], win[0])
+    jn, jw = jax.vmap(pullback)(jnp.eye(12))
     return head, _along(jn, near[2]), _along(jw, win[2])
 
 
@@ -473,12 +469,19 @@ def support_size(n: int) -> int:
     return m
 
 
-def padded_corners(y, faces, idx):
-    """(corners (P, 3, 3), mask (P,), face ids (P,)) of faces ``idx``, padded to
-    :func:`support_size` rows with masked copies of the first face."""
+def padded_support(idx):
+    """(face ids (P,), mask (P,)) of faces ``idx`` padded to :func:`support_size` rows
+    with masked copies of the first face."""
     n = support_size(max(1, len(idx)))
     full = np.full(n, idx[0] if len(idx) else 0, dtype=np.int64)
     full[: len(idx)] = idx
     mask = np.zeros(n)
     mask[: len(idx)] = 1.0
+    return full, mask
+
+
+def padded_corners(y, faces, idx):
+    """(corners (P, 3, 3), mask (P,), face ids (P,)) of faces ``idx``
+    (:func:`padded_support`)."""
+    full, mask = padded_support(idx)
     return y[faces[full]], mask, full

@@ -209,8 +209,7 @@ def face_jet(xs, tangents, frame, ubar, coef, trig_col, n_max, width):
     t_vert = jnp.moveaxis(tangents, 1, 0)  # (3, F, 3, 3)
     d_h, ds_wu, ds_w = jnp.zeros((13, r)), jnp.zeros(13), jnp.zeros(13)
     h_d, wu_d, w_d = jnp.zeros((3, f_n, r)), jnp.zeros((3, f_n)), jnp.zeros((3, f_n))
-    unit = jnp.stack([jnp.tile(jnp.array([1.0, 0.0]), (f_n, 1)),
-                      jnp.tile(jnp.array([0.0, 1.0]), (f_n, 1))])  # fmt: skip
+    unit = jnp.broadcast_to(jnp.eye(2)[:, None, :], (2, f_n, 2))  # d q / d q_x, d q / d q_y
     for k in range(len(RULE_WEIGHTS)):
 
         def scalars(y, h, beta=RULE_POINTS[k], rw=RULE_WEIGHTS[k]):
