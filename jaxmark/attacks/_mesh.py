@@ -11,6 +11,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
+from jaxmark.mesh.geometry import adjacency
+
 __all__ = [
     "as_arrays",
     "boundary_vertex_mask",
@@ -95,17 +97,9 @@ def boundary_vertex_mask(faces: np.ndarray, n_vertices: int) -> np.ndarray:
     return mask
 
 
-def _adjacency(faces: np.ndarray, n_vertices: int) -> sp.csr_matrix:
-    edges, _, _ = unique_edges(faces)
-    i = np.concatenate([edges[:, 0], edges[:, 1]])
-    j = np.concatenate([edges[:, 1], edges[:, 0]])
-    a = sp.csr_matrix((np.ones(len(i)), (i, j)), shape=(n_vertices, n_vertices))
-    return a
-
-
 def vertex_valence(faces: np.ndarray, n_vertices: int) -> np.ndarray:
     """``(n,)`` int: number of distinct neighbours of each vertex (0 if unreferenced)."""
-    return np.asarray(_adjacency(faces, n_vertices).sum(axis=1)).ravel().astype(np.int64)
+    return np.asarray(adjacency(n_vertices, faces).sum(axis=1)).ravel().astype(np.int64)
 
 
 def umbrella_matrix(faces: np.ndarray, n_vertices: int) -> tuple[sp.csr_matrix, np.ndarray]:
@@ -116,7 +110,7 @@ def umbrella_matrix(faces: np.ndarray, n_vertices: int) -> tuple[sp.csr_matrix, 
     paper with uniform weights); rows of unreferenced vertices are zero, so callers must
     mask them (``valence == 0``). The umbrella Laplacian is ``W @ V - V``.
     """
-    a = _adjacency(faces, n_vertices)
+    a = adjacency(n_vertices, faces)
     valence = np.asarray(a.sum(axis=1)).ravel()
     inv = np.divide(1.0, valence, out=np.zeros_like(valence), where=valence > 0)
     return sp.diags(inv) @ a, valence.astype(np.int64)

@@ -46,9 +46,16 @@ def vertex_areas(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
 
 
 def adjacency(n_vertices: int, faces: np.ndarray) -> sp.csr_matrix:
-    """Symmetric 0/1 vertex adjacency matrix (n, n) of the mesh's edges."""
+    """Symmetric 0/1 vertex adjacency matrix (n, n) of the mesh's edges.
+
+    The one adjacency of the package (the smoothers, the attacks, the components).
+    A face with a repeated vertex adds no self-loop: a vertex is not its own
+    neighbour, so such faces count only for their distinct edges.
+    """
     i = np.concatenate([faces[:, 0], faces[:, 1], faces[:, 2]])
     j = np.concatenate([faces[:, 1], faces[:, 2], faces[:, 0]])
+    distinct = i != j
+    i, j = i[distinct], j[distinct]
     a = sp.coo_matrix((np.ones(len(i)), (i, j)), shape=(n_vertices, n_vertices)).tocsr()
     a = a + a.T
     a.data[:] = 1.0

@@ -21,6 +21,7 @@ _EXPORTS = {
         "as_key",
         "degree_order",
         "derive_key",
+        "full_layout",
         "key_streams",
         "n_coefficients",
         "watermark_mask",

@@ -27,6 +27,7 @@ from jaxmark.mesh.geometry import connected_components, face_normals_areas
 from jaxmark.mesh.holes import fill_holes
 from jaxmark.mesh.smoothing import Smoother
 from jaxmark.scheme.charts import build_chart
+from jaxmark.scheme.keys import full_layout
 from jaxmark.scheme.layout import RayCaster, draw_candidates
 from jaxmark.scheme.params import Params
 from jaxmark.scheme.sampling import PatchMap, analysed_indices, patch_coefficients, patch_map
@@ -229,11 +230,11 @@ class Analyzer:
             )
         u = pr.jacobi[2]
         u_filled = self.fill.lift @ u
-        coeffs = np.zeros((len(charts), n_coefs(p.n_high)))
-        for k, chart in enumerate(charts):
-            coeffs[k, self.rows] = patch_coefficients(
-                chart, self.fill.faces, u_filled, p.n_high, p.taper
-            )
+        coeffs = full_layout(
+            [patch_coefficients(c, self.fill.faces, u_filled, p.n_high, p.taper) for c in charts],
+            self.rows,
+            n_coefs(p.n_high),
+        )
         a = Analysis(
             frame=pr.frame,
             patch_ids=np.array(ids),

@@ -52,6 +52,7 @@ __all__ = [
     "n_coefficients",
     "degree_order",
     "watermark_mask",
+    "full_layout",
 ]
 
 KDF_SALT = b"jaxmark-v1"
@@ -82,6 +83,20 @@ def watermark_mask(n_max: int) -> np.ndarray:
     mask = symmetric_mask(_check_n_max(n_max))
     mask[0] = False
     return mask
+
+
+def full_layout(values, rows, n_coef: int):
+    """Per-patch values on the analysed entries, (K, len(rows)), scattered into the
+    full flat layout (K, n_coef), zero elsewhere: the one conversion between the
+    kernels' compact rows and the coefficient arrays the scheme stores. numpy in,
+    numpy out; a JAX array (or tracer) in, JAX out."""
+    if isinstance(values, jax.Array):
+        out = jnp.zeros((values.shape[0], n_coef), dtype=values.dtype)
+        return out.at[:, rows].set(values)
+    values = np.asarray(values)
+    out = np.zeros((values.shape[0], n_coef), dtype=values.dtype)
+    out[:, rows] = values
+    return out
 
 
 def _check_n_max(n_max) -> int:

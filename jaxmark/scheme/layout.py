@@ -10,7 +10,6 @@ the mesh move the centre continuously.
 
 from __future__ import annotations
 
-import warnings
 from typing import NamedTuple
 
 import jax
@@ -80,15 +79,3 @@ class RayCaster:
         k = h[np.argmin(t[h])]
         b = np.clip(np.array([1.0 - bu[k] - bv[k], bu[k], bv[k]]), 0.0, None)
         return int(idx[k]), b / b.sum(), float(t[k])
-
-
-def first_hit(vertices: np.ndarray, faces: np.ndarray, direction: np.ndarray):
-    """Deprecated (no caller): ``RayCaster(vertices, faces).first_hit(direction)``, which
-    builds the caster once for many rays."""
-    warnings.warn(
-        "jaxmark.scheme.layout.first_hit is deprecated and will be removed; use "
-        "RayCaster(vertices, faces).first_hit(direction)",
-        DeprecationWarning,
-        stacklevel=2,
-    )
-    return RayCaster(vertices, faces).first_hit(direction)

@@ -12,16 +12,13 @@ The paper also names the reference spheroid's semi-axes alpha and b
 (eps = sqrt(alpha^2 - b^2), eqs 1-4). The analysis depends on eps alone: the
 coordinates (lambda, phi, u) are those of the confocal family (eq. 3), u is
 analysed with its patch mean removed, and a patch maps onto the reference
-spheroid by its angles (eqs 32-34). ``alpha`` was a field that changed nothing
-but a bound on eps; it is accepted, with a ``DeprecationWarning``, and is no
-longer part of the parameters (nor of their dict and equality).
+spheroid by its angles (eqs 32-34). ``alpha`` and ``b`` were options that
+changed nothing but a bound on eps; they are gone (dicts and run files that
+still carry ``alpha`` load, the key ignored).
 """
 
 from __future__ import annotations
 
-import inspect
-import math
-import warnings
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, fields, replace
 
@@ -132,7 +129,7 @@ class Params:
             bad("strengths_by_degree", "needs n_high + 1 values in (0, 1), index = degree n")
         if not self.t_min > 0:
             bad("t_min", "must be > 0")
-        if not 0 < self.eps < getattr(self, "_legacy_alpha", 1.0):  # (a deprecated alpha)
+        if not 0 < self.eps < 1:
             bad("eps", "need 0 < eps < 1")
         if not 0 < self.radius_min <= self.radius_max:
             bad("radius_min", "need 0 < radius_min <= radius_max")
@@ -150,20 +147,6 @@ class Params:
             bad("reliability_noise", "must be > 0 or None")
         if self.n_candidates < self.n_patches:
             bad("n_candidates", "must be >= n_patches")
-
-    @property
-    def alpha(self) -> float:
-        """Deprecated: the reference spheroid's semi-major axis, which changes nothing
-        (see the module docstring); 1.0 unless ``Params(alpha=...)`` gave another."""
-        warnings.warn(_ALPHA_DEPRECATED, DeprecationWarning, stacklevel=2)
-        return getattr(self, "_legacy_alpha", 1.0)
-
-    @property
-    def b(self) -> float:
-        """Deprecated: the reference spheroid's semi-minor axis sqrt(alpha^2 - eps^2),
-        which the analysis never uses (see the module docstring)."""
-        warnings.warn(_ALPHA_DEPRECATED, DeprecationWarning, stacklevel=2)
-        return math.sqrt(getattr(self, "_legacy_alpha", 1.0) ** 2 - self.eps**2)
 
     @property
     def c_high(self) -> float:
@@ -187,24 +170,3 @@ class Params:
         if isinstance(kw.get("smoothing"), Mapping):
             kw["smoothing"] = SmoothingParams(**kw["smoothing"])
         return cls(**kw)
-
-
-_ALPHA_DEPRECATED = (
-    "Params.alpha and Params.b have no effect (the analysis depends on eps alone) and "
-    "will be removed; drop them"
-)
-_dataclass_init = Params.__init__
-
-
-def _init(self, *args, alpha=None, **kwargs):
-    if alpha is not None:
-        warnings.warn(_ALPHA_DEPRECATED, DeprecationWarning, stacklevel=2)
-        if not alpha > 0:
-            raise ValueError(f"parameter alpha={alpha!r}: must be > 0")
-        object.__setattr__(self, "_legacy_alpha", float(alpha))  # only bounds eps, as before
-    _dataclass_init(self, *args, **kwargs)
-
-
-_init.__doc__ = _dataclass_init.__doc__
-_init.__signature__ = inspect.signature(_dataclass_init)
-Params.__init__ = _init

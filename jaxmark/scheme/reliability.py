@@ -70,6 +70,7 @@ from jax.scipy.special import ndtr
 from jaxmark.scheme import lattice as _lattice
 from jaxmark.scheme.bands import band_masks
 from jaxmark.scheme.detection_ratio import band_ratio, quantization_residuals
+from jaxmark.scheme.keys import full_layout
 from jaxmark.scheme.normal import LN10
 from jaxmark.scheme.tail import (
     _cgf_terms,
@@ -236,10 +237,8 @@ def vote_tilt_reference(rho: float, c: float) -> float:
 def row_norms(maps, rows, n_coef: int) -> np.ndarray:
     """||B_k||_2 of every coefficient, (K, n_coef) (zero outside ``rows``), from the
     analysis' per-patch :class:`~jaxmark.scheme.sampling.PatchMap` list."""
-    out = np.zeros((len(maps), n_coef))
-    for i, m in enumerate(maps):
-        out[i, rows] = np.sqrt(np.einsum("ij,ij->i", m.matrix, m.matrix))
-    return out
+    norms = [np.sqrt(np.einsum("ij,ij->i", m.matrix, m.matrix)) for m in maps]
+    return full_layout(np.reshape(norms, (len(maps), len(rows))), rows, n_coef)
 
 
 def noise_scale(u, faces) -> float:

@@ -206,9 +206,6 @@ def point_weight(q, a_xy, weight, radius, width):
     return lq, x, jnp.where(lq < radius, a_xy * weight * jac * tau, 0.0)
 
 
-_point_weight = point_weight  # the name jaxmark.scheme.surface.quadrature imports
-
-
 @partial(jax.jit, static_argnums=(2, 3))
 def corner_moments(xy, radius, n_max, width):
     """Per face corner, the weighted basis moments of the face quadrature.
@@ -264,9 +261,6 @@ def shifted_legendre(x, n_terms):
     return jnp.stack(out[:n_terms], axis=-1)
 
 
-_shifted_legendre = shifted_legendre  # the name jaxmark.scheme.surface.quadrature imports
-
-
 def _factor_tables(n_max: int):
     """The factorized basis: e_nm(lam, phi) = Q_nk(t) s^k trig(k lam), k = |m|,
     t = sin(phi), s = cos(phi), with Q_nk even in t; Q_nk(t) = sum_j C[j, i]
@@ -300,26 +294,52 @@ def factor_tables(n_max: int):
     return _TABLES[n_max]
 
 
-def _rule_point(beta, p0, p1, p2, a_xy, weight, radius, width, n_even, n_max):
-    """One quadrature point per face: its weight w (F,) and the factorized basis
-    there, P_j(2 t^2 - 1) (F, n_even) and s^k (cos, sin)(k lam) (F, 2 n_max + 1)."""
-    q = beta[0] * p0 + beta[1] * p1 + beta[2] * p2
-    lq, x, w = point_weight(q, a_xy, weight, radius, width)
-    # phi = pi/2 (1 - l/L): t = sin(phi) = cos(x), s = cos(phi) = sin(x); lam = xi.
-    xc = jnp.minimum(x, 0.5 * np.pi)
-    t, s = jnp.cos(xc), jnp.sin(xc)
+def factorized_basis(q, lq, x, n_even, n_max):
+    """The factorized basis at chart points q (F, 2), l = |q|, x = pi l / 2 L_M
+    clipped to pi / 2: P_j(2 t^2 - 1) (F, n_even) and s^k (cos, sin)(k lam)
+    (F, 2 n_max + 1), with phi = pi/2 (1 - l/L_M), t = sin(phi) = cos(x),
+    s = cos(phi) = sin(x) and lam = xi (eqs 32-34). Both analyses' quadratures
+    evaluate their basis here."""
+    t, s = jnp.cos(x), jnp.sin(x)
     lsafe = jnp.where(lq > 0, lq, 1.0)
-    c1 = jnp.where(lq > 0, q[:, 0] / lsafe, 1.0)
-    s1 = jnp.where(lq > 0, q[:, 1] / lsafe, 0.0)
-    zr, zi = s * c1, s * s1  # s e^{i lam}
+    zr = s * jnp.where(lq > 0, q[:, 0] / lsafe, 1.0)
+    zi = s * jnp.where(lq > 0, q[:, 1] / lsafe, 0.0)  # s e^{i lam}
     re, im = jnp.ones_like(s), jnp.zeros_like(s)
     cols = [re]
     for _ in range(n_max):
         re, im = re * zr - im * zi, re * zi + im * zr
         cols += [re, im]
-    g = jnp.stack(cols, axis=-1)
-    pj = shifted_legendre(2 * t * t - 1, n_even)
-    return w, pj, g
+    return shifted_legendre(2 * t * t - 1, n_even), jnp.stack(cols, axis=-1)
+
+
+def moment_sums(points, coef, trig_col, n_max):
+    """Reduce a chunk's rule points to the four sums that give the coefficients.
+
+    ``points`` yields, per rule point, (w (F,), u (F,), P_j (F, n_even), g (F, 2 n_max
+    + 1)): the quadrature weight, the height and the factorized basis
+    (:func:`factorized_basis`) at that point of every face. Returns (s_eu (r,), s_e
+    (r,), s_wu (), s_w ()), the sums of w e u, w e, w u and w; the basis e = (P_j @
+    coef) g[:, trig_col] is contracted only at the end (one small matrix product
+    per point instead of r basis values). :func:`coefficients_from_sums` finishes.
+    """
+    n_even = coef.shape[0]
+    mom = jnp.zeros((2 * n_even, 2 * n_max + 1))
+    s_wu, s_w = jnp.zeros(()), jnp.zeros(())
+    for w, u, pj, g in points:
+        a = jnp.concatenate([pj * (w * u)[:, None], pj * w[:, None]], axis=1)  # (F, 2 n_even)
+        mom = mom + a.T @ g
+        s_wu = s_wu + w @ u
+        s_w = s_w + w.sum()
+    s_eu = jnp.sum(coef * mom[:n_even, trig_col], axis=0)
+    s_e = jnp.sum(coef * mom[n_even:, trig_col], axis=0)
+    return s_eu, s_e, s_wu, s_w
+
+
+def coefficients_from_sums(parts) -> np.ndarray:
+    """The coefficients of tau (u - u_bar), (s_eu - s_e s_wu / s_w) / 2 pi, from the
+    chunks' :func:`moment_sums` added in their fixed order (bit-reproducible)."""
+    s_eu, s_e, s_wu, s_w = (sum(np.asarray(p[j]) for p in parts) for j in range(4))
+    return (s_eu - s_e * (s_wu / s_w)) / (2 * np.pi)
 
 
 @partial(jax.jit, static_argnums=(5, 6))
@@ -347,20 +367,15 @@ def face_sums(xy, uc, radius, coef, trig_col, n_max, width):
     p0, p1, p2 = xy[:, 0], xy[:, 1], xy[:, 2]
     a_xy = _signed_area(p0, p1, p2)
     n_even = coef.shape[0]
-    mom = jnp.zeros((2 * n_even, 2 * n_max + 1))
-    s_wu, s_w = jnp.zeros(()), jnp.zeros(())
-    for k in range(len(RULE_WEIGHTS)):
-        beta = RULE_POINTS[k]
-        uq = beta[0] * uc[:, 0] + beta[1] * uc[:, 1] + beta[2] * uc[:, 2]
-        w, pj, g = _rule_point(beta, p0, p1, p2, a_xy, RULE_WEIGHTS[k], radius, width, n_even,
-                               n_max)  # fmt: skip
-        a = jnp.concatenate([pj * (w * uq)[:, None], pj * w[:, None]], axis=1)  # (F, 14)
-        mom = mom + a.T @ g
-        s_wu = s_wu + w @ uq
-        s_w = s_w + w.sum()
-    s_eu = jnp.sum(coef * mom[:n_even, trig_col], axis=0)
-    s_e = jnp.sum(coef * mom[n_even:, trig_col], axis=0)
-    return s_eu, s_e, s_wu, s_w
+
+    def points():
+        for beta, weight in zip(RULE_POINTS, RULE_WEIGHTS, strict=True):
+            q = beta[0] * p0 + beta[1] * p1 + beta[2] * p2
+            lq, x, w = point_weight(q, a_xy, weight, radius, width)
+            pj, g = factorized_basis(q, lq, jnp.minimum(x, 0.5 * np.pi), n_even, n_max)
+            yield w, beta[0] * uc[:, 0] + beta[1] * uc[:, 1] + beta[2] * uc[:, 2], pj, g
+
+    return moment_sums(points(), coef, trig_col, n_max)
 
 
 def patch_coefficients(
@@ -387,8 +402,7 @@ def patch_coefficients(
                   radius, coef, trig_col, n_max, float(width))
         for i in range(0, n_pad, COEF_CHUNK)
     ]  # fmt: skip
-    s_eu, s_e, s_wu, s_w = (sum(np.asarray(p[j]) for p in parts) for j in range(4))
-    return (s_eu - s_e * (s_wu / s_w)) / (2 * np.pi)
+    return coefficients_from_sums(parts)
 
 
 def patch_map(chart, faces: np.ndarray, lift: sp.csr_matrix, n_max: int, width: float) -> PatchMap:

@@ -47,6 +47,7 @@ from jaxmark.mesh.smoothing import taubin_pass
 from jaxmark.scheme import lattice as _lattice
 from jaxmark.scheme.bands import band_masks
 from jaxmark.scheme.detection_ratio import band_ratio
+from jaxmark.scheme.keys import full_layout
 from jaxmark.scheme.tail import threshold_for_pfa_saddlepoint
 from jaxmark.spheroidal.coordinates import cartesian_to_jacobi
 from jaxmark.spheroidal.legendre import n_coefs
@@ -227,8 +228,7 @@ class DiffAnalysis:
     def coeffs_from_heights(self, u):
         """(P, n_coef) coefficients of heights u (n,): linear."""
         vals = jnp.einsum("krc,kc->kr", self.matrices, u[self.columns])
-        out = jnp.zeros((self.n_patches, self.n_coef), dtype=vals.dtype)
-        return out.at[:, self.rows].set(vals)
+        return full_layout(vals, self.rows, self.n_coef)
 
     def coeffs(self, x):
         """(P, n_coef) coefficients of positions x (n, 3)."""

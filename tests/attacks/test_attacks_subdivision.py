@@ -110,3 +110,20 @@ def test_unreferenced_vertices_stay_finite_and_in_place(attack, small_sphere):
     np.testing.assert_allclose(u[: len(v)], u_ref[: len(v)], atol=1e-12)
     np.testing.assert_allclose(u[len(v) + 2 :], u_ref[len(v) :], atol=1e-12)
     assert len(g) == len(g_ref)
+
+
+def test_a_repeated_vertex_is_not_its_own_neighbour():
+    # One adjacency for the package: a face with a repeated vertex adds only its
+    # distinct edges (before, the attacks' own adjacency gave vertex 0 a self-loop
+    # of weight 2, so its umbrella average counted itself twice).
+    from jaxmark.attacks._mesh import umbrella_matrix
+    from jaxmark.mesh.geometry import adjacency
+
+    f = np.array([[0, 1, 2], [0, 0, 3], [1, 2, 3]])
+    a = adjacency(4, f).toarray()
+    assert np.all(np.diag(a) == 0) and a.sum() == 12
+    w, valence = umbrella_matrix(f, 4)
+    np.testing.assert_array_equal(valence, vertex_valence(f, 4))
+    np.testing.assert_array_equal(valence, [3, 3, 3, 3])
+    np.testing.assert_allclose(np.asarray(w.sum(axis=1)).ravel(), 1.0)
+    assert w.diagonal().max() == 0

@@ -138,3 +138,21 @@ def test_layout_helpers():
     assert keys.watermark_mask(12).sum() == sum(k + 1 for k in range(1, 13))
     with pytest.raises(ValueError):
         keys.degree_order(-1)
+
+
+def test_full_layout_scatters_the_analysed_rows_in_numpy_and_jax():
+    import jax.numpy as jnp
+
+    from jaxmark.scheme.keys import full_layout
+    from jaxmark.scheme.sampling import analysed_indices
+
+    rows = analysed_indices(12)
+    vals = np.arange(2 * len(rows), dtype=np.float64).reshape(2, -1) + 1.0
+    out = full_layout(vals, rows, keys.n_coefficients(12))
+    assert isinstance(out, np.ndarray) and out.shape == (2, keys.n_coefficients(12))
+    np.testing.assert_array_equal(out[:, rows], vals)
+    assert not out[:, ~keys.watermark_mask(12)].any()
+    np.testing.assert_array_equal(out[:, keys.watermark_mask(12)], vals)  # rows are the mask's
+    jitted = jax.jit(lambda v: full_layout(v, rows, keys.n_coefficients(12)))(jnp.asarray(vals))
+    assert isinstance(jitted, jax.Array)
+    np.testing.assert_array_equal(np.asarray(jitted), out)

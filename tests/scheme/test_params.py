@@ -1,4 +1,4 @@
-"""Params: the deprecated reference-spheroid options and the dict round trip."""
+"""Params: the removed reference-spheroid options and the dict round trip."""
 
 import json
 
@@ -9,24 +9,14 @@ from jaxmark.evaluate.trials import Settings
 from jaxmark.scheme.params import Params
 
 
-def test_alpha_and_b_are_deprecated_and_change_nothing():
-    with pytest.warns(DeprecationWarning, match="no effect"):
-        p = Params(alpha=1.0)
-    assert p == Params() and hash(p) == hash(Params())
+def test_alpha_and_b_are_gone():
+    # They changed nothing (the analysis depends on eps alone): no option, no attribute.
+    with pytest.raises(TypeError, match="alpha"):
+        Params(alpha=1.0)
+    assert not hasattr(Params(), "alpha") and not hasattr(Params(), "b")
     assert "alpha" not in Params().to_dict()
-    with pytest.warns(DeprecationWarning):
-        assert Params().alpha == 1.0
-    with pytest.warns(DeprecationWarning):
-        assert Params(eps=0.6).b == pytest.approx(0.8)
-
-
-def test_a_deprecated_alpha_still_bounds_eps_as_before():
     with pytest.raises(ValueError, match="eps"):
         Params(eps=1.5)
-    with pytest.warns(DeprecationWarning):
-        assert Params(alpha=2.0, eps=1.5).eps == 1.5
-    with pytest.warns(DeprecationWarning), pytest.raises(ValueError, match="alpha"):
-        Params(alpha=-1.0)
 
 
 def test_dicts_with_alpha_still_load(tmp_path):

@@ -39,6 +39,7 @@ from jaxmark.mesh.volume import (
     volume_moments_jax,
 )
 from jaxmark.scheme.analysis import PatchError, largest_component
+from jaxmark.scheme.keys import full_layout
 from jaxmark.scheme.params import Params
 from jaxmark.scheme.sampling import PatchMap, analysed_indices
 from jaxmark.scheme.surface.charts import patch_faces
@@ -267,9 +268,11 @@ class SurfaceAnalyzer:
                 "try fewer patches (--patches) or a mesh with more surface detail"
             )
         y = pr.normalized
-        coeffs = np.zeros((len(patches), n_coefs(p.n_high)))
-        for k, q in enumerate(patches):
-            coeffs[k, self.rows] = self.patch_coefficients(y, q.faces, q.frame)
+        coeffs = full_layout(
+            [self.patch_coefficients(y, q.faces, q.frame) for q in patches],
+            self.rows,
+            n_coefs(p.n_high),
+        )
         a = SurfaceAnalysis(
             frame=pr.frame,
             patch_ids=np.array([q.candidate for q in patches], dtype=np.int64),

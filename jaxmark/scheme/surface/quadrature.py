@@ -54,10 +54,12 @@ from jaxmark.scheme.sampling import (
     RULE_POINTS,
     RULE_WEIGHTS,
     PatchMap,
-    _shifted_legendre,
+    coefficients_from_sums,
     factor_tables,
+    factorized_basis,
+    moment_sums,
+    point_weight,
 )
-from jaxmark.scheme.sampling import _point_weight as point_weight
 from jaxmark.scheme.surface.charts import chart_xy_jax
 
 FACE_CHUNK = 4096
@@ -124,20 +126,6 @@ def _point(beta, xs, frame, width):
     return w, u, q, l, jnp.minimum(x, 0.5 * np.pi)
 
 
-def _factors(q, l, x, n_even, n_max):
-    """P_j(2 t^2 - 1) (F, n_even) and g (F, 2 n_max + 1) at chart points q."""
-    t, s = jnp.cos(x), jnp.sin(x)  # phi = pi/2 - x: sin(phi) = cos(x), cos(phi) = sin(x)
-    lsafe = jnp.where(l > 0, l, 1.0)
-    zr = s * jnp.where(l > 0, q[:, 0] / lsafe, 1.0)
-    zi = s * jnp.where(l > 0, q[:, 1] / lsafe, 0.0)
-    re, im = jnp.ones_like(s), jnp.zeros_like(s)
-    cols = [re]
-    for _ in range(n_max):
-        re, im = re * zr - im * zi, re * zi + im * zr
-        cols += [re, im]
-    return _shifted_legendre(2 * t * t - 1, n_even), jnp.stack(cols, axis=-1)
-
-
 @partial(jax.jit, static_argnums=(4, 5))
 def face_sums(xs, frame, coef, trig_col, n_max, width):
     """The quadrature of one chunk of faces, reduced to four sums.
@@ -154,26 +142,20 @@ def face_sums(xs, frame, coef, trig_col, n_max, width):
         summed over chunks.
     """
     n_even = coef.shape[0]
-    mom = jnp.zeros((2 * n_even, 2 * n_max + 1))
-    s_wu, s_w = jnp.zeros(()), jnp.zeros(())
-    for k in range(len(RULE_WEIGHTS)):
-        w, u, q, l, x = _point(RULE_POINTS[k], xs, frame, width)
-        w = w * RULE_WEIGHTS[k]
-        pj, g = _factors(q, l, x, n_even, n_max)
-        a = jnp.concatenate([pj * (w * u)[:, None], pj * w[:, None]], axis=1)
-        mom = mom + a.T @ g
-        s_wu = s_wu + w @ u
-        s_w = s_w + w.sum()
-    s_eu = jnp.sum(coef * mom[:n_even, trig_col], axis=0)
-    s_e = jnp.sum(coef * mom[n_even:, trig_col], axis=0)
-    return s_eu, s_e, s_wu, s_w
+
+    def points():
+        for beta, weight in zip(RULE_POINTS, RULE_WEIGHTS, strict=True):
+            w, u, q, l, x = _point(beta, xs, frame, width)
+            yield (w * weight, u, *factorized_basis(q, l, x, n_even, n_max))
+
+    return moment_sums(points(), coef, trig_col, n_max)
 
 
 def _basis(q, radius, n_even, n_max):
     """The factorized basis at chart points q (F, 2) of a patch of radius L_M:
     (P_j(2 t^2 - 1) (F, n_even), g (F, 2 n_max + 1)), a function of q alone."""
     l = jnp.hypot(q[:, 0], q[:, 1])
-    return _factors(q, l, jnp.minimum(0.5 * np.pi * l / radius, 0.5 * np.pi), n_even, n_max)
+    return factorized_basis(q, l, jnp.minimum(0.5 * np.pi * l / radius, 0.5 * np.pi), n_even, n_max)
 
 
 @partial(jax.jit, static_argnums=(6, 7))
@@ -270,8 +252,7 @@ def patch_coefficients(xs_all, frame, n_max: int, width: float) -> np.ndarray:
         face_sums(jnp.asarray(xs[i : i + FACE_CHUNK]), fv, coef, trig_col, n_max, float(width))
         for i in range(0, n_pad, FACE_CHUNK)
     ]
-    s_eu, s_e, s_wu, s_w = (sum(np.asarray(p[j]) for p in parts) for j in range(4))
-    return (s_eu - s_e * (s_wu / s_w)) / (2 * np.pi)
+    return coefficients_from_sums(parts)
 
 
 def patch_derivatives(x, faces, patch, dirs, frame, n_max: int, width: float):
