@@ -91,15 +91,9 @@ DISPLACEMENT_BUDGET = 5.0
 
 COND_MAX = 10.0
 """The largest condition number of a patch's map (in the vertex-area metric) over
-the rows it aims at. Patches of meshes with 5k vertices and more measured 1.6-6.3
-over all their rows (zoo shapes, bunny, fandisk, horse, igea; 2-5 keys each), two
-patches of a 2.5k-vertex blob 20 and 154, the 1k-vertex zoo mesh's small patches
-1e3 to 1e18 (rank-deficient from degree 8 on). On that mesh, aiming at every row
-left the loop at its 12-iteration cap with MRMS 5.5-5.9e-4 (2 keys); a bound of
-1e3 did too (3 of 4 keys); over 10 keys, 30 gave 2-4 iterations, MRMS median
-2.8e-4, worst 7.1e-4; 10 gave 2-4, median 2.1e-4, worst 4.1e-4; 3 (about the low
-band only) 1.5-1.9e-4 on the three worst keys, with D_H near chance
-(``benchmarks/results/surface/aimed-rows``)."""
+the rows it aims at: rows beyond it are left to the lattice's own tolerance rather
+than bought with a near-singular step (coarse patches are rank-deficient from
+degree 8 on). The measurements behind 10: ``docs/measurements.md``."""
 
 
 def displacement_budget(params, radius: float) -> float:

@@ -30,11 +30,7 @@ patch frame, the same for any tessellation of the same surface up to the
 quadrature error. That error is held below the lattice's tolerance whatever the
 mesh's resolution: a face longer than ``MAX_EDGE`` L_M is integrated over its
 midpoint subdivision (levels by face, :func:`refinement`), the same piecewise
-linear surface. With faces of 0.12-0.19 L_M (the fandisk) the rule alone missed
-the coefficients by 0.1-1.3% (median relative error, per patch; 90th percentile
-up to 4.6%), against a lattice cell of about 1%; one level took that to
-0.01-0.07%; on the 1k-vertex zoo mesh (faces of 0.2-0.47 L_M) from 0.16-15% to
-0.02-0.7% (``benchmarks/results/surface/aimed-rows/README.md``).
+linear surface (the errors with and without it: ``docs/measurements.md``).
 
 The basis is factorized, e_nm = Q_nk(t) s^k trig(k lam) (t = sin phi,
 s = cos phi, k = |m|), Q_nk a polynomial in t^2 expanded in shifted Legendre
