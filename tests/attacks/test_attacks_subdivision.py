@@ -116,8 +116,8 @@ def test_a_repeated_vertex_is_not_its_own_neighbour():
     # One adjacency for the package: a face with a repeated vertex adds only its
     # distinct edges (before, the attacks' own adjacency gave vertex 0 a self-loop
     # of weight 2, so its umbrella average counted itself twice).
-    from jaxmark.attacks._mesh import umbrella_matrix
-    from jaxmark.mesh.geometry import adjacency
+    from jaxmark.attacks import umbrella_matrix
+    from jaxmark.mesh import adjacency
 
     f = np.array([[0, 1, 2], [0, 0, 3], [1, 2, 3]])
     a = adjacency(4, f).toarray()
