@@ -68,6 +68,20 @@ def connected_components(n_vertices: int, faces: np.ndarray) -> np.ndarray:
     return labels
 
 
+def sorted_member(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.isin(a, b)`` for integer arrays, by sorting ``b`` and a binary search.
+
+    numpy 2.4's ``isin`` (and ``unique`` without ``return_inverse``) hashes integers
+    whose range is large, such as the edge keys ``i * 2^32 + j``: 0.4 s for 600k keys
+    against 15 ms here (``benchmarks/results/scaling``).
+    """
+    a, b = np.asarray(a), np.sort(np.asarray(b).ravel())
+    if len(b) == 0:
+        return np.zeros(a.shape, dtype=bool)
+    i = np.minimum(np.searchsorted(b, a), len(b) - 1)
+    return b[i] == a
+
+
 def boundary_loops(faces: np.ndarray) -> list[np.ndarray]:
     """Ordered boundary loops of a manifold triangle mesh (list of vertex-index arrays).
 
@@ -77,7 +91,7 @@ def boundary_loops(faces: np.ndarray) -> list[np.ndarray]:
     e = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
     key_fwd = e[:, 0].astype(np.int64) * (1 << 32) + e[:, 1]
     key_rev = e[:, 1].astype(np.int64) * (1 << 32) + e[:, 0]
-    boundary = ~np.isin(key_fwd, key_rev)
+    boundary = ~sorted_member(key_fwd, key_rev)
     be = e[boundary]
     if len(be) == 0:
         return []

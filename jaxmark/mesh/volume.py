@@ -46,7 +46,8 @@ def closed_triangles(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     v = np.asarray(vertices, dtype=np.float64)
     f = np.asarray(faces, dtype=np.int64)
     tris = [v[f]]
-    for loop in boundary_loops(f):
+    loops = boundary_loops(f)
+    for loop in loops:
         a, b = v[loop], v[np.roll(loop, -1)]
         length = np.linalg.norm(b - a, axis=1)
         apex = (length[:, None] * 0.5 * (a + b)).sum(axis=0) / max(length.sum(), 1e-300)
@@ -55,7 +56,7 @@ def closed_triangles(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     # Orientation per component (caps belong to their loop's component).
     labels = connected_components(len(v), f)
     comp = [labels[f[:, 0]]]
-    for loop in boundary_loops(f):
+    for loop in loops:
         comp.append(np.full(len(loop), labels[loop[0]]))
     comp = np.concatenate(comp)
     o = t.reshape(-1, 3).mean(axis=0)

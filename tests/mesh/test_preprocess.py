@@ -76,3 +76,15 @@ def test_frame_properties():
     np.testing.assert_allclose(a @ bary / a.sum(), 0, atol=1e-12)
     np.testing.assert_allclose(fr.invert(y), v, atol=1e-12)
     assert vertex_areas(y, f).sum() == pytest.approx(a.sum())
+
+
+def test_sorted_member_is_isin():
+    from jaxmark.mesh.geometry import sorted_member
+
+    rng = np.random.default_rng(7)
+    for _ in range(100):
+        a = rng.integers(-30, 30, rng.integers(0, 50))
+        b = rng.integers(-30, 30, rng.integers(0, 50))
+        np.testing.assert_array_equal(sorted_member(a, b), np.isin(a, b))
+    big = rng.integers(0, 1 << 40, 1000)
+    np.testing.assert_array_equal(sorted_member(big, big[::2]), np.isin(big, big[::2]))
