@@ -193,6 +193,10 @@ def main() -> None:
     ap.add_argument(
         "--separate", type=int, help="time only the first K suspects as separate processes"
     )
+    ap.add_argument(
+        "--analysis", choices=("smoothed", "surface"), default="smoothed",
+        help="the analysis of Params (embedding the suspects and detecting them)",
+    )  # fmt: skip
     ap.add_argument("--out", default=str(HERE / "results" / "batch_detect.json"))
     ap.add_argument(
         "--markdown-only", action="store_true", help="only rewrite the .md from the .json"
@@ -201,7 +205,7 @@ def main() -> None:
     if args.markdown_only:
         write_markdown(Path(args.out), json.loads(Path(args.out).read_text())["records"])
         return
-    params = Params()
+    params = Params(analysis=args.analysis)
     key = BUNNY_KEY if args.suite == "bunny" else KEY
     if args.suite == "bunny" and not BUNNY.exists():
         raise SystemExit(f"{BUNNY} not found")
@@ -221,7 +225,7 @@ def main() -> None:
             truth = make_suspects(folder, args.n, args.vertices, params)
         setup_s = time.perf_counter() - t0
         base = [sys.executable, "-m", "jaxmark", "detect"]
-        key_args = ["--key-file", str(keyfile)]
+        key_args = ["--key-file", str(keyfile), "--analysis", args.analysis]
 
         warm_s, rc, _, err = run_timed([*base, truth[-1]["path"], *key_args, "--json"])
         assert rc == 0, err
@@ -264,7 +268,7 @@ def main() -> None:
             "min": min(t["vertices"] for t in truth),
             "max": max(t["vertices"] for t in truth),
         },  # fmt: skip
-        "params": "Params() (K=7, N_L=5, N_H=12, c=0.01, smoothed analysis)",
+        "params": f"Params(analysis={args.analysis!r}) (K=7, N_L=5, N_H=12, c=0.01)",
         "setup_s": setup_s,
         "warmup_process_s": warm_s,
         "batch": {
