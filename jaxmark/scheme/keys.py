@@ -137,7 +137,7 @@ def derive_key(secret: str | bytes | int) -> jax.Array:
     data = _secret_bytes(secret)
     raw = hashlib.pbkdf2_hmac("sha256", data, KDF_SALT, KDF_ITERATIONS, dklen=8)
     words = np.frombuffer(raw, dtype=">u4").astype(np.uint32)
-    return jax.random.wrap_key_data(jnp.asarray(words), impl="threefry2x32")
+    return jax.random.wrap_key_data(jax.device_put(words), impl="threefry2x32")
 
 
 class KeyStreams(NamedTuple):
@@ -204,4 +204,4 @@ def watermark_sequence(streams: KeyStreams, n_patches: int, n_max: int) -> jax.A
     w = jax.random.uniform(
         streams.watermark, (int(n_patches), n_coef), dtype=jnp.float64, minval=-1.0, maxval=1.0
     )
-    return jnp.where(jnp.asarray(watermark_mask(n_max)), w, 0.0)
+    return jnp.where(jax.device_put(watermark_mask(n_max)), w, 0.0)

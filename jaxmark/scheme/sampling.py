@@ -125,8 +125,7 @@ def basis_at(lam: np.ndarray, phi: np.ndarray, n_max: int) -> np.ndarray:
     fp = np.zeros(n_chunks * BASIS_CHUNK)
     lp[:p], fp[:p] = lam, phi
     parts = [
-        analysed_basis(jnp.asarray(lp[i : i + BASIS_CHUNK]), jnp.asarray(fp[i : i + BASIS_CHUNK]),
-                       n_max)
+        analysed_basis(lp[i : i + BASIS_CHUNK], fp[i : i + BASIS_CHUNK], n_max)
         for i in range(0, n_chunks * BASIS_CHUNK, BASIS_CHUNK)
     ]  # fmt: skip
     return np.concatenate([np.asarray(b) for b in parts])[:p]
@@ -396,9 +395,9 @@ def patch_coefficients(
     uc = np.zeros((n_pad, 3))
     uc[:n_f] = u_filled[f]
     radius = float(chart.radius)
-    coef, trig_col = (jnp.asarray(t) for t in factor_tables(n_max))
+    coef, trig_col = (jax.device_put(t) for t in factor_tables(n_max))
     parts = [
-        face_sums(jnp.asarray(xy[i : i + COEF_CHUNK]), jnp.asarray(uc[i : i + COEF_CHUNK]),
+        face_sums(jax.device_put(xy[i : i + COEF_CHUNK]), jax.device_put(uc[i : i + COEF_CHUNK]),
                   radius, coef, trig_col, n_max, float(width))
         for i in range(0, n_pad, COEF_CHUNK)
     ]  # fmt: skip
@@ -422,7 +421,7 @@ def patch_map(chart, faces: np.ndarray, lift: sp.csr_matrix, n_max: int, width: 
     radius = float(chart.radius)
     moms, wsums = [], []
     for i in range(0, n_pad, FACE_CHUNK):
-        m, w = corner_moments(jnp.asarray(xy[i : i + FACE_CHUNK]), radius, n_max, float(width))
+        m, w = corner_moments(jax.device_put(xy[i : i + FACE_CHUNK]), radius, n_max, float(width))
         moms.append(m)
         wsums.append(w)
     mom = np.concatenate([np.asarray(m) for m in moms])[:n_f].reshape(3 * n_f, -1)

@@ -25,7 +25,6 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 from jaxmark.mesh.frame import Frame
@@ -152,7 +151,7 @@ class SurfaceAnalyzer:
         """(10, n): the derivatives of the enclosed volume's moments (the frame's
         data) with respect to the vertices' u; the embedder's step keeps them."""
         flip = triangle_flips(a.normalized, self.closing)
-        jac = jax.jacrev(volume_moments_jax)(jnp.asarray(a.normalized), self.closing, flip)
+        jac = jax.jacrev(volume_moments_jax)(jax.device_put(a.normalized), self.closing, flip)
         return np.einsum("qnd,nd->qn", np.asarray(jac), self.step_directions(a))
 
     def step_directions(self, a: SurfaceAnalysis) -> np.ndarray:
@@ -302,10 +301,10 @@ class SurfaceAnalyzer:
         direct, g = patch_derivatives(y, f, q.faces, dirs, q.frame, p.n_high, p.taper)
         sets = [padded_corners(y, f, idx) for idx in q.frame.support]
         jacs = frame_jacobian(
-            *[(jnp.asarray(t), jnp.asarray(m), jnp.asarray(dirs[f[full]])) for t, m, full in sets],
-            jnp.asarray(q.point),
-            jnp.asarray(q.direction),
-            jnp.asarray(q.reference),
+            *[jax.device_put((t, m, dirs[f[full]])) for t, m, full in sets],
+            jax.device_put(q.point),
+            jax.device_put(q.direction),
+            jax.device_put(q.reference),
             q.frame.radius,
         )
         # Scatter the corners' derivatives (along d x / d u) onto their vertices.

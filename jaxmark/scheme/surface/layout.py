@@ -167,12 +167,12 @@ class Surface:
             return c, None, 0.0
         if self._device is None:
             self._device = (
-                jnp.asarray(np.ascontiguousarray(self.points.transpose(2, 0, 1))),
-                jnp.asarray(self.point_area),
-                jnp.asarray(np.ascontiguousarray(self.normal.T)),
+                jax.device_put(np.ascontiguousarray(self.points.transpose(2, 0, 1))),
+                jax.device_put(self.point_area),
+                jax.device_put(np.ascontiguousarray(self.normal.T)),
             )
         full, mask = padded_support(idx)
-        sums = _window_sums(*self._device, jnp.asarray(full), jnp.asarray(mask), c, float(s))
+        sums = _window_sums(*self._device, jax.device_put(full), jax.device_put(mask), c, float(s))
         mean, nvec, wsum = (np.asarray(t) for t in sums)
         norm = np.linalg.norm(nvec)
         if not norm > 0:

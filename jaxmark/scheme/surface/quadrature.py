@@ -242,10 +242,10 @@ def patch_coefficients(xs_all, frame, n_max: int, width: float) -> np.ndarray:
     """The patch's analysed coefficients (r,) from its faces' corners (F, 3, 3),
     summed over fixed-size chunks in a fixed order (bit-reproducible)."""
     xs, n_pad = _chunks(refine(xs_all, frame.radius)[0], frame)
-    coef, trig_col = (jnp.asarray(t) for t in factor_tables(n_max))
-    fv = jnp.asarray(frame_vector(frame))
+    coef, trig_col = (jax.device_put(t) for t in factor_tables(n_max))
+    fv = jax.device_put(frame_vector(frame))
     parts = [
-        face_sums(jnp.asarray(xs[i : i + FACE_CHUNK]), fv, coef, trig_col, n_max, float(width))
+        face_sums(jax.device_put(xs[i : i + FACE_CHUNK]), fv, coef, trig_col, n_max, float(width))
         for i in range(0, n_pad, FACE_CHUNK)
     ]
     return coefficients_from_sums(parts)
@@ -267,15 +267,15 @@ def patch_derivatives(x, faces, patch, dirs, frame, n_max: int, width: float):
     share = bary.transpose(0, 2, 1)[..., None]
     ds = np.zeros((n_pad, 3, 3, 3))
     ds[: len(sub)] = np.where(share == 0.0, 0.0, share * dirs[corners][:, :, None, :])
-    coef, trig_col = (jnp.asarray(t) for t in factor_tables(n_max))
-    fv = jnp.asarray(frame_vector(frame))
-    chunks = [jnp.asarray(xs[i : i + JET_CHUNK]) for i in range(0, n_pad, JET_CHUNK)]
+    coef, trig_col = (jax.device_put(t) for t in factor_tables(n_max))
+    fv = jax.device_put(frame_vector(frame))
+    chunks = [jax.device_put(xs[i : i + JET_CHUNK]) for i in range(0, n_pad, JET_CHUNK)]
     parts = [face_sums(xc, fv, coef, trig_col, n_max, float(width)) for xc in chunks]
     _, s_e, s_wu, s_w = (sum(np.asarray(p_[j]) for p_ in parts) for j in range(4))
     ubar = s_wu / s_w
     per_face, d_frame = [[], [], []], None
     for k, xc in enumerate(chunks):
-        ds_k = jnp.asarray(ds[k * JET_CHUNK : (k + 1) * JET_CHUNK])
+        ds_k = jax.device_put(ds[k * JET_CHUNK : (k + 1) * JET_CHUNK])
         pf, dfr = face_jet(xc, ds_k, fv, ubar, coef, trig_col, n_max, float(width))
         dfr = [np.asarray(t) for t in dfr]
         d_frame = dfr if d_frame is None else [a + b for a, b in zip(d_frame, dfr, strict=True)]
