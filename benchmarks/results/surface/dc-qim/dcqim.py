@@ -1,7 +1,8 @@
 """Diagnostic (issue 15): distortion-compensated embedding on the pseudo-multiplicative
 lattice, simulated on real coefficients and real attack perturbations.
 
-    python benchmarks/results/surface/dc-qim/dcqim.py fandisk,bunny none,B_noise_0.3,C_noise_0.7,E_taubin_2
+    python benchmarks/results/surface/dc-qim/dcqim.py fandisk,bunny \
+        none,B_noise_0.3,C_noise_0.7,E_taubin_2
 
 For each mesh and key: the ORIGINAL mesh's coefficients u (surface analysis), and the
 perturbation d = x1 - x0 that the attack makes on the coefficients of the really marked
