@@ -72,8 +72,9 @@ def sorted_member(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``np.isin(a, b)`` for integer arrays, by sorting ``b`` and a binary search.
 
     numpy 2.4's ``isin`` (and ``unique`` without ``return_inverse``) hashes integers
-    whose range is large, such as the edge keys ``i * 2^32 + j``: 0.4 s for 600k keys
-    against 15 ms here (``benchmarks/results/scaling``).
+    whose range is large, such as the edge keys ``i * 2^32 + j``, slowly: 0.4-0.9 s for
+    the 600k keys of a 100k-vertex mesh against 20-44 ms here
+    (``benchmarks/results/scaling/README.md``).
     """
     a, b = np.asarray(a), np.sort(np.asarray(b).ravel())
     if len(b) == 0:
