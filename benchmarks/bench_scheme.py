@@ -3,7 +3,7 @@ blind detection that agree).
 
     python benchmarks/bench_scheme.py --out benchmarks/results/scheme.json \
         [--meshes bunny.obj,horse.ply,igea.ply,fandisk.obj] [--keys 10] \
-        [--wrong-keys 200] [--h0-sequences 100000]
+        [--wrong-keys 200] [--h0-sequences 100000] [--analysis smoothed|surface]
 
 Per mesh: for each of ``--keys`` keys, embed (timed; the first embed of the
 process is "cold", it includes JAX compilation), D_L / D_H with the right key,
@@ -14,7 +14,9 @@ layout and watermark) on the marked and on the unmarked mesh; H0 with
 patches (the paper's protocol, vectorized), with the measured rate above the
 thresholds for Pfa 1e-2 and 1e-3 beside the stated rate; bit-identical output
 for the same mesh, key and parameters; timings of the irreducible work (load,
-smoothing, heat precompute, K heat solves). Results are appended to the JSON
+smoothing, heat precompute, K heat solves; with ``--analysis surface``, the
+analyzer's build and the key-independent preparation: volume frame, normalization,
+spheroidal coordinates). Results are appended to the JSON
 file mesh by mesh.
 """
 
@@ -45,7 +47,7 @@ from jaxmark.scheme.statistics import (
     random_watermarks,
     threshold_for_pfa,
 )
-from jaxmark.scheme.watermark import detection_from_coeffs
+from jaxmark.scheme.watermark import analyzer_for, detection_from_coeffs
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "meshes"
 
@@ -59,6 +61,14 @@ def _bytes(mesh: Mesh, tmp: Path) -> bytes:
 
 
 def irreducible(mesh: Mesh, params: Params) -> dict:
+    if params.analysis == "surface":
+        t0 = time.perf_counter()
+        an = analyzer_for(mesh.n_vertices, np.asarray(mesh.faces), params)
+        t_build = time.perf_counter() - t0
+        x = np.array(mesh.vertices[an.vertices])
+        t0 = time.perf_counter()
+        an.prepare(x)
+        return {"analyzer_build_s": t_build, "prepare_s": time.perf_counter() - t0}
     t0 = time.perf_counter()
     an = Analyzer(mesh.n_vertices, np.asarray(mesh.faces), params)
     t_build = time.perf_counter() - t0
@@ -78,7 +88,7 @@ def irreducible(mesh: Mesh, params: Params) -> dict:
 
 
 def h0_full(mesh: Mesh, params: Params, n: int, offset: int) -> list[dict]:
-    an = Analyzer(mesh.n_vertices, np.asarray(mesh.faces), params)
+    an = analyzer_for(mesh.n_vertices, np.asarray(mesh.faces), params)
     x = np.array(mesh.vertices[an.vertices])
     pr = an.prepare(x)
     out = []
@@ -115,12 +125,13 @@ def h0_batch(coeffs, params: Params, n: int, seed: int) -> dict:
 
 
 def run_mesh(name: str, args, tmp: Path) -> dict:
-    params = Params()
+    params = Params(analysis=args.analysis)
     t0 = time.perf_counter()
     mesh = load_mesh(SHARED / name)
     t_load = time.perf_counter() - t0
-    res = {"mesh": name, "n_vertices": mesh.n_vertices, "n_faces": mesh.n_faces,
-           "load_s": t_load, "irreducible": irreducible(mesh, params), "keys": []}  # fmt: skip
+    res = {"mesh": name, "analysis": args.analysis, "n_vertices": mesh.n_vertices,
+           "n_faces": mesh.n_faces, "load_s": t_load,
+           "irreducible": irreducible(mesh, params), "keys": []}  # fmt: skip
     diag = float(np.linalg.norm(mesh.vertices.max(0) - mesh.vertices.min(0)))
     first_marked = None
     for i in range(args.keys):
@@ -168,7 +179,7 @@ def run_mesh(name: str, args, tmp: Path) -> dict:
             }  # fmt: skip
             print(label, json.dumps(res[f"h0_full_{label}"]), flush=True)
     if args.h0_sequences:
-        an = Analyzer(mesh.n_vertices, np.asarray(first_marked.faces), params)
+        an = analyzer_for(mesh.n_vertices, np.asarray(first_marked.faces), params)
         xm = np.array(first_marked.vertices[an.vertices])
         a = an.analyze(xm, key_streams("bench key 0"), with_maps=False)
         res["h0_batch_marked"] = h0_batch(a.coeffs, params, args.h0_sequences, 12345)
@@ -186,6 +197,7 @@ def main():
     ap.add_argument("--h0-sequences", type=int, default=100000)
     ap.add_argument("--repeat-check", action=argparse.BooleanOptionalAction, default=True)
     ap.add_argument("--shared", default=str(SHARED), help="folder of the reference meshes")
+    ap.add_argument("--analysis", default="smoothed", choices=("smoothed", "surface"))
     args = ap.parse_args()
     SHARED = Path(args.shared)
     if not SHARED.exists():

@@ -149,6 +149,26 @@ def test_patch_frame_gradients(analysed):
     check_grads(curv, (jnp.asarray(fit[0]), h0), order=1, modes=("fwd", "rev"), eps=1e-6)
 
 
+def test_placed_frames_are_the_jax_frame_function(analysed):
+    """Every placed patch's frame (the layout's one-pass fixed-point kernel on the host
+    side) equals :func:`frame_of_surface` (what the embedder differentiates) on the
+    faces the frame records, to rounding."""
+    import jax.numpy as jnp
+
+    from jaxmark.scheme.surface.layout import frame_of_surface, padded_corners
+
+    an, _, a = analysed
+    for q in a.patches:
+        sets = [padded_corners(a.normalized, an.faces, idx)[:2] for idx in q.frame.support]
+        got = np.asarray(
+            frame_of_surface(*sets, jnp.asarray(q.point), jnp.asarray(q.direction),
+                             jnp.asarray(q.reference), q.frame.radius)
+        )  # fmt: skip
+        fr = q.frame
+        want = np.concatenate([fr.centre, fr.e1, fr.e2, fr.normal, [fr.curvature]])
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * max(1.0, abs(fr.curvature)))
+
+
 def test_coefficients_are_a_function_of_the_surface(blob):
     """Midpoint subdivision of the identical surface keeps the layout and the
     coefficients (median relative change measured 0.2%; bound 1%)."""

@@ -196,14 +196,25 @@ class SurfaceAnalyzer:
         patches = []
         edges = surface.vertices[self.boundary_edges]  # (E, 2, 3)
 
-        def separation(c, r):
+        def centre_test(c, r):
             """Why a centre c of radius r is skipped ("separation": too near an accepted
-            patch), or None."""
+            patch; "boundary": its patch would reach the open boundary; "boundary
+            band": within the margin band, skipped at every scale), or None. Tested
+            before the patch's normal and curvature fit are computed."""
             for q in patches:
                 if np.linalg.norm(c - q.frame.centre) < p.min_centre_separation * (
                     r + q.frame.radius
                 ):
                     return "separation"
+            # A patch that reaches an open boundary has a truncated chart and a free
+            # rim the volume's closing cones pin: on the relief plate two such patches
+            # kept the loop at D_L 0.92 after 12 iterations.
+            if len(edges):
+                gap = segment_distance(c, edges) / r
+                if gap < 1.0 - BOUNDARY_MARGIN:
+                    return "boundary"
+                if gap < 1.0 + BOUNDARY_MARGIN:
+                    return "boundary band"
             return None
 
         for j in range(p.n_candidates):
@@ -218,19 +229,12 @@ class SurfaceAnalyzer:
                     r,
                     p.min_coherence,
                     hits,
-                    separation,  # tested as soon as the centre is known
+                    centre_test,  # tested as soon as the centre is known
                 )
+                if fr == "boundary band":
+                    break
                 if isinstance(fr, str):
                     continue
-                # A patch that reaches an open boundary has a truncated chart and a free
-                # rim the volume's closing cones pin: on the relief plate two such patches
-                # kept the loop at D_L 0.92 after 12 iterations.
-                if len(edges):
-                    gap = segment_distance(fr.centre, edges) / fr.radius
-                    if gap < 1.0 - BOUNDARY_MARGIN:
-                        continue
-                    if gap < 1.0 + BOUNDARY_MARGIN:
-                        break
                 faces, _ = patch_faces(surface, fr, p.surface_fold_ratio)
                 if faces is not None:
                     patches.append(Patch(j, cand.points[j], dirs[j], cand.references[j], fr, faces))

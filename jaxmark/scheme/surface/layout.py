@@ -157,14 +157,18 @@ class Surface:
         """Indices of the faces whose centroid lies within ``reach`` of c."""
         return np.asarray(self.tree.query_ball_point(c, reach), dtype=np.int64)
 
-    def window(self, c: np.ndarray, s: float, idx: np.ndarray):
-        """(mean position, unit mean normal and coherence |int w n dA| / int w dA) of
-        the surface in the Gaussian window exp(-|p - c|^2 / 2 s^2), over the faces
-        ``idx``; the normal is None where the window is empty or cancels out. One
-        jitted pass over the faces, padded to :func:`support_size` (a window can hold
-        most of the mesh, and the layout asks for a few hundred per analysis)."""
+    def centre_steps(self, c, point, r, s: float, idx: np.ndarray):
+        """Step 4's ``CENTRE_STEPS`` fixed-point steps from the first centre c, all in
+        one jitted pass over the window's faces ``idx`` (gathered once; padded to
+        :func:`support_size`: a window can hold most of the mesh, and the layout asks
+        for about a hundred per analysis): per step, (coherence
+        |int w n dA| / int w dA, cosine of the line r with the unit mean normal nu,
+        nu, the next centre), each step's window exp(-|p - c|^2 / 2 s^2) at the
+        centre the step before gave. The caller tests each step in order; the steps
+        after one that fails (an empty or cancelling window: coherence 0 or NaN)
+        are not used. None when ``idx`` is empty."""
         if len(idx) == 0:
-            return c, None, 0.0
+            return None
         if self._device is None:
             self._device = (
                 jax.device_put(np.ascontiguousarray(self.points.transpose(2, 0, 1))),
@@ -172,12 +176,11 @@ class Surface:
                 jax.device_put(np.ascontiguousarray(self.normal.T)),
             )
         full, mask = padded_support(idx)
-        sums = _window_sums(*self._device, jax.device_put(full), jax.device_put(mask), c, float(s))
-        mean, nvec, wsum = (np.asarray(t) for t in sums)
-        norm = np.linalg.norm(nvec)
-        if not norm > 0:
-            return c, None, 0.0
-        return mean / wsum, nvec / norm, float(norm / wsum)
+        out = _centre_steps(
+            *self._device, jax.device_put(full), jax.device_put(mask), c, point, r, float(s)
+        )
+        coh, cos_a, nu, cen = (np.asarray(t) for t in out)
+        return [(float(coh[k]), float(cos_a[k]), nu[k], cen[k]) for k in range(CENTRE_STEPS)]
 
     def line_hits(self, q: np.ndarray, r: np.ndarray) -> list:
         """Every crossing of the line q + t r (r a unit vector) with the surface, as
@@ -216,17 +219,29 @@ class Surface:
 
 
 @jax.jit
-def _window_sums(points, point_area, normal, idx, mask, c, s):
-    """(int w p dA (3,), int w n dA (3,), int w dA) of :meth:`Surface.window` over the
-    faces idx (P,), masked; points (3, m, 7) and normal (3, m) by coordinate (one
-    gather per coordinate: twice as fast as gathering (P, 7, 3) rows)."""
+def _centre_steps(points, point_area, normal, idx, mask, c, point, r, s):
+    """The ``CENTRE_STEPS`` steps of :meth:`Surface.centre_steps` over the faces idx
+    (P,), masked: (coherence (S,), cosine (S,), unit normal (S, 3), next centre
+    (S, 3)). points (3, m, 7) and normal (3, m) by coordinate (one gather per
+    coordinate: twice as fast as gathering (P, 7, 3) rows), gathered once for all
+    steps."""
     px, py, pz = points[0][idx], points[1][idx], points[2][idx]
-    d2 = (px - c[0]) ** 2 + (py - c[1]) ** 2 + (pz - c[2]) ** 2
-    w = jnp.exp(-d2 / (2 * s * s)) * point_area[idx] * mask[:, None]
-    wf = w.sum(axis=1)
-    mean = jnp.stack([jnp.sum(w * px), jnp.sum(w * py), jnp.sum(w * pz)])
-    nvec = jnp.stack([wf @ normal[0][idx], wf @ normal[1][idx], wf @ normal[2][idx]])
-    return mean, nvec, w.sum()
+    area = point_area[idx] * mask[:, None]
+    nx, ny, nz = normal[0][idx], normal[1][idx], normal[2][idx]
+    out = []
+    for _ in range(CENTRE_STEPS):
+        d2 = (px - c[0]) ** 2 + (py - c[1]) ** 2 + (pz - c[2]) ** 2
+        w = jnp.exp(-d2 / (2 * s * s)) * area
+        wf = w.sum(axis=1)
+        wsum = w.sum()
+        mean = jnp.stack([jnp.sum(w * px), jnp.sum(w * py), jnp.sum(w * pz)]) / wsum
+        nvec = jnp.stack([wf @ nx, wf @ ny, wf @ nz])
+        norm = jnp.linalg.norm(nvec)
+        nu = nvec / norm
+        cos_a = r @ nu
+        c = point + ((mean - point) @ nu) / cos_a * r
+        out.append((norm / wsum, cos_a, nu, c))
+    return tuple(jnp.stack(t) for t in zip(*out, strict=True))
 
 
 def segment_distance(c: np.ndarray, edges: np.ndarray) -> float:
@@ -308,14 +323,13 @@ def place_frame(
     near = np.array([hits[0][0]], dtype=np.int64)
     c = point + hits[0][1] * r
     win = surface.ball(c, 4.0 * s + radius)
-    for _ in range(CENTRE_STEPS):
-        cw, nu, coh = surface.window(c, s, win)
-        if nu is None or coh < min_coherence:
+    steps = surface.centre_steps(c, point, r, s, win) or [(0.0, np.nan, None, c)]
+    for coh, cos_a, _, _ in steps:
+        if not (coh >= min_coherence and np.isfinite(cos_a)):  # also empty or cancelling
             return "coherence"
-        cos_a = float(r @ nu)
         if abs(cos_a) < MIN_INCIDENCE:
             return "grazing"
-        c = point + ((cw - point) @ nu) / cos_a * r
+    coh, _, nu, c = steps[-1]
     if centre_test is not None:
         reason = centre_test(c, radius)
         if reason is not None:
