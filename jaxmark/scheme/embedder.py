@@ -288,6 +288,28 @@ def closed_loop(analyzer: LoopAnalyzer, x0: np.ndarray, streams, verbose=None):
     return best[1], trace
 
 
+def _gram_block(terms_k, terms_l, mass, same=False):
+    """B_k M^-1 B_l^T from two maps' terms (:meth:`PatchMap.terms`), each pair of terms
+    over the columns they share; None where they share none. ``same``: the diagonal
+    block (k = l), whose dense term needs no intersection."""
+    out = None
+    for i, (ck, lk, rk) in enumerate(terms_k):
+        for j, (cl, ll, rl) in enumerate(terms_l):
+            if same and i == j:
+                core = (rk * (1.0 / mass[ck])) @ rk.T
+            else:
+                shared, ik, il = np.intersect1d(ck, cl, assume_unique=True, return_indices=True)
+                if len(shared) == 0:
+                    continue
+                core = (rk[:, ik] / mass[shared]) @ rl[:, il].T
+            if lk is not None:
+                core = lk @ core
+            if ll is not None:
+                core = core @ ll.T
+            out = core if out is None else out + core
+    return out
+
+
 class GramSolver:
     """The minimum-norm change of u (in the vertex-area metric ``mass``) that moves
     every patch's coefficients by a given residual, with the patches' maps B of
@@ -303,20 +325,19 @@ class GramSolver:
         maps = a.maps
         self.maps = maps
         self.n_rows = n_rows
-        self.minv = [1.0 / mass[m.columns] for m in maps]
+        # Each map as terms (columns, left, right), B = sum left @ right: one dense
+        # term, or a patch's own part and its frame's low-rank part (FramedMap).
+        self.terms = [m.terms() for m in maps]
+        self.mass = mass
         k_n = len(maps)
         gram = np.zeros((k_n * n_rows, k_n * n_rows))
         for k in range(k_n):
-            bk = maps[k].matrix
             blk = slice(k * n_rows, (k + 1) * n_rows)
-            gram[blk, blk] = (bk * self.minv[k]) @ bk.T
+            gram[blk, blk] = _gram_block(self.terms[k], self.terms[k], mass, same=True)
             for l in range(k + 1, k_n):
-                shared, ik, il = np.intersect1d(
-                    maps[k].columns, maps[l].columns, assume_unique=True, return_indices=True
-                )
-                if len(shared) == 0:
+                off = _gram_block(self.terms[k], self.terms[l], mass)
+                if off is None:
                     continue
-                off = (bk[:, ik] / mass[shared]) @ maps[l].matrix[:, il].T
                 bll = slice(l * n_rows, (l + 1) * n_rows)
                 gram[blk, bll] = off
                 gram[bll, blk] = off.T
@@ -332,10 +353,13 @@ class GramSolver:
             big = np.zeros((k_n * n_rows + q, k_n * n_rows + q))
             big[: k_n * n_rows, : k_n * n_rows] = gram
             minv_c = 1.0 / mass[self.columns]
-            for k, m in enumerate(maps):
-                pos = np.searchsorted(self.columns, m.columns)
+            for k, terms in enumerate(self.terms):
                 blk = slice(k * n_rows, (k + 1) * n_rows)
-                off = (m.matrix * self.minv[k]) @ cc[:, pos].T
+                off = 0.0
+                for cols, left, right in terms:
+                    pos = np.searchsorted(self.columns, cols)
+                    part = (right * (1.0 / mass[cols])) @ cc[:, pos].T
+                    off = off + (part if left is None else left @ part)
                 big[blk, k_n * n_rows :] = off
                 big[k_n * n_rows :, blk] = off.T
             big[k_n * n_rows :, k_n * n_rows :] = (cc * minv_c) @ cc.T
@@ -392,8 +416,11 @@ class GramSolver:
         y = sla.cho_solve(factor, rhs)
         du = np.zeros(n)
         r = self.n_rows
-        for k, m in enumerate(self.maps):
-            du[m.columns] += self.minv[k] * (m.matrix.T @ y[k * r : (k + 1) * r])
+        for k, terms in enumerate(self.terms):
+            yk = y[k * r : (k + 1) * r]
+            for cols, left, right in terms:
+                yt = yk if left is None else left.T @ yk
+                du[cols] += (1.0 / self.mass[cols]) * (right.T @ yt)
         if self.cons is not None:
             du[self.columns] += self.minv_c * (self.cons.T @ y[len(self.maps) * r :])
         return du

@@ -141,6 +141,44 @@ class PatchMap(NamedTuple):
     columns: np.ndarray
     matrix: np.ndarray
 
+    def terms(self) -> tuple:
+        """The map as terms (columns, left, right), B = sum of left @ right over each
+        term's columns (left None: the identity); see :class:`FramedMap`."""
+        return ((self.columns, None, self.matrix),)
+
+
+class FramedMap(NamedTuple):
+    """A patch map that also runs through the patch's frame: B = D + G T, D (r, c_d)
+    the quadrature's own derivative on ``direct_columns`` (the patch's vertices) and
+    G (r, f) T (f, c_t) the chain rule through the f frame entries, T on
+    ``frame_columns`` (the frame's window: much of the mesh). Stored in this form,
+    the frame's part costs f = 13 rows per vertex, not r (about 90): dense, the
+    maps and the step's Gram matrix grew with r times the window's vertices
+    (``GramSolver`` 4.4 s of a 41.5 s embedding at 100k vertices). ``columns`` and
+    ``matrix`` give the dense form of :class:`PatchMap` where it is asked for."""
+
+    direct_columns: np.ndarray
+    direct: np.ndarray
+    frame_columns: np.ndarray
+    g: np.ndarray
+    tu: np.ndarray
+
+    @property
+    def columns(self) -> np.ndarray:
+        return np.union1d(self.direct_columns, self.frame_columns)
+
+    @property
+    def matrix(self) -> np.ndarray:
+        cols = self.columns
+        mat = np.zeros((self.direct.shape[0], len(cols)))
+        mat[:, np.searchsorted(cols, self.direct_columns)] += self.direct
+        mat[:, np.searchsorted(cols, self.frame_columns)] += self.g @ self.tu
+        return mat
+
+    def terms(self) -> tuple:
+        """(direct_columns, None, D) and (frame_columns, G, T): see :meth:`PatchMap.terms`."""
+        return ((self.direct_columns, None, self.direct), (self.frame_columns, self.g, self.tu))
+
 
 def patch_map_reference(
     chart, faces: np.ndarray, lift: sp.csr_matrix, n_max: int, width: float

@@ -344,6 +344,47 @@ def test_solver_leaves_the_rows_it_does_not_aim_at():
     np.testing.assert_array_equal(s.du(other, 60), du)
 
 
+def test_framed_maps_give_the_dense_maps_step():
+    """Patch maps stored as D + G T (FramedMap: the frame's low-rank part apart) give
+    the step's Gram matrix, frame constraints and step of the same maps stored dense,
+    to rounding; on overlapping patches whose own and frame columns overlap."""
+    from types import SimpleNamespace
+
+    from jaxmark.scheme.embedder import GramSolver
+    from jaxmark.scheme.sampling import FramedMap, PatchMap
+
+    rng = np.random.default_rng(3)
+    n, r = 300, 20
+    framed = []
+    for lo in (0, 90, 200):
+        own = np.arange(lo, lo + 60)
+        window = np.sort(rng.choice(n, 180, replace=False))
+        framed.append(FramedMap(own, rng.normal(size=(r, 60)), window,
+                                rng.normal(size=(r, 13)), rng.normal(size=(13, 180))))  # fmt: skip
+    dense = [PatchMap(m.columns, m.matrix) for m in framed]
+    u = rng.normal(size=n)
+    for m, d in zip(framed, dense, strict=True):  # the dense form is D + G T
+        want = m.direct @ u[m.direct_columns] + m.g @ (m.tu @ u[m.frame_columns])
+        np.testing.assert_allclose(d.matrix @ u[d.columns], want, rtol=1e-12)
+    mass = rng.uniform(0.5, 2.0, n)
+    cons = rng.normal(size=(4, n))
+    resid = rng.normal(size=(3, r))
+    steps = []
+    for maps in (framed, dense):
+        s = GramSolver(SimpleNamespace(maps=maps), mass, r, cons)
+        steps.append((s.gram, s.du(resid, n)))
+    np.testing.assert_allclose(
+        steps[0][0], steps[1][0], rtol=0, atol=1e-10 * np.abs(steps[1][0]).max()
+    )
+    np.testing.assert_allclose(
+        steps[0][1], steps[1][1], rtol=0, atol=1e-10 * np.abs(steps[1][1]).max()
+    )
+    du = steps[0][1]
+    for k, d in enumerate(dense):  # the step hits every patch's residual, keeps the rows
+        np.testing.assert_allclose(d.matrix @ du[d.columns], resid[k], atol=1e-8)
+    np.testing.assert_allclose(cons @ du, 0.0, atol=1e-8 * np.abs(cons).max() * np.abs(du).max())
+
+
 def test_coarse_mesh_embeds_in_a_few_iterations():
     """The 1k-vertex zoo mesh: its small patches cannot move all 88 rows (their maps
     are rank-deficient from degree 8 on); aiming at every row left the loop at its

@@ -40,7 +40,7 @@ from jaxmark.mesh.volume import (
 from jaxmark.scheme.analysis import PatchError, largest_component
 from jaxmark.scheme.keys import full_layout
 from jaxmark.scheme.params import Params
-from jaxmark.scheme.sampling import PatchMap, analysed_indices
+from jaxmark.scheme.sampling import FramedMap, analysed_indices
 from jaxmark.scheme.surface.charts import patch_faces
 from jaxmark.scheme.surface.layout import (
     PatchFrame,
@@ -294,10 +294,10 @@ class SurfaceAnalyzer:
         if a.maps is not None:
             return a
         dirs = self.step_directions(a)
-        maps: list[PatchMap] = [self._patch_map(a.normalized, dirs, q) for q in a.patches]
+        maps: list[FramedMap] = [self._patch_map(a.normalized, dirs, q) for q in a.patches]
         return a._replace(maps=maps)
 
-    def _patch_map(self, y, dirs, q: Patch) -> PatchMap:
+    def _patch_map(self, y, dirs, q: Patch) -> FramedMap:
         """The derivative of a patch's coefficients with respect to the vertices' u,
         through the quadrature (the frame held) and through the patch frame, which
         follows the surface (:func:`~jaxmark.scheme.surface.layout.frame_of_surface`)."""
@@ -316,8 +316,10 @@ class SurfaceAnalyzer:
         per_corner = np.concatenate([np.asarray(j).reshape(13, -1) for j in jacs], axis=1)
         local, inv = np.unique(corner_v, return_inverse=True)
         tu = np.stack([np.bincount(inv, weights=row, minlength=len(local)) for row in per_corner])
-        columns = np.union1d(direct.columns, local)
-        mat = np.zeros((g.shape[0], len(columns)))
-        mat[:, np.searchsorted(columns, direct.columns)] += direct.matrix
-        mat[:, np.searchsorted(columns, local)] += g @ tu
-        return PatchMap(columns=columns, matrix=mat[self.keep])
+        return FramedMap(
+            direct_columns=direct.columns,
+            direct=direct.matrix[self.keep],
+            frame_columns=local,
+            g=g[self.keep],
+            tu=tu,
+        )
