@@ -12,7 +12,8 @@ the embedding; H0 with ``--wrong-keys`` full wrong keys (each its own patch
 layout and watermark) on the marked and on the unmarked mesh; H0 with
 ``--h0-sequences`` random watermark sequences against the right key's
 patches (the paper's protocol, vectorized), with the measured rate above the
-thresholds for Pfa 1e-2 and 1e-3 beside the stated rate; bit-identical output
+thresholds for Pfa 1e-2 and 1e-3 beside the stated rate (the Gaussian of
+the paper's Appendix C, and the detector's own saddlepoint tail); bit-identical output
 for the same mesh, key and parameters; timings of the irreducible work (load,
 smoothing, heat precompute, K heat solves; with ``--analysis surface``, the
 analyzer's build and the key-independent preparation: volume frame, normalization,
@@ -47,6 +48,7 @@ from jaxmark.scheme.statistics import (
     random_watermarks,
     threshold_for_pfa,
 )
+from jaxmark.scheme.tail import threshold_for_pfa_saddlepoint
 from jaxmark.scheme.watermark import analyzer_for, detection_from_coeffs
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "meshes"
@@ -119,7 +121,12 @@ def h0_batch(coeffs, params: Params, n: int, seed: int) -> dict:
     rates = {}
     for pfa in (1e-2, 1e-3):
         thr = float(threshold_for_pfa(pfa, sigma, h0_mean(params)))
-        rates[str(pfa)] = {"threshold": thr, "measured": float(np.mean(d_low >= thr))}
+        # The detector's own statement (``detect``'s threshold_low): the saddlepoint
+        # tail of D_L with the coefficients' own weights, on the same coefficients.
+        thr_sp = float(threshold_for_pfa_saddlepoint(pfa, a, sel, c[None, :]))
+        rates[str(pfa)] = {"threshold": thr, "measured": float(np.mean(d_low >= thr)),
+                           "threshold_saddlepoint": thr_sp,
+                           "measured_saddlepoint": float(np.mean(d_low >= thr_sp))}  # fmt: skip
     return {"n": n, "seconds": dt, "mean": float(d_low.mean()), "std": float(d_low.std()),
             "sigma_stated": sigma, "rates": rates}  # fmt: skip
 
