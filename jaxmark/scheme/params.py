@@ -52,8 +52,10 @@ class Params:
             parameter-plane area below this fraction of its surface area (a
             folded or crushed chart).
         surface_fold_ratio: with ``analysis="surface"``, a candidate is skipped when
-            the faces of its region whose chart image is reversed weigh more than
-            this fraction of the others (another sheet, or the surface turning over).
+            the reversed part of its region's chart image weighs more than this
+            fraction of the rest (another sheet, or the surface turning over),
+            measured in chart cells of L_M / 16 so that folds of single triangles
+            (noise on a fine mesh) cancel (:mod:`jaxmark.scheme.surface.charts`).
         min_coherence: a candidate is skipped when the mean normal of the surface
             in its window, |int w n dA| / int w dA, is below this (two sheets or a
             sharp fold in the window; ``analysis="surface"``).

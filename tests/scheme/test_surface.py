@@ -474,3 +474,34 @@ def test_a_candidate_at_another_scale_is_another_patch():
     flipped = reg.identities(layout([0.30, 0.25 * 0.85]))
     assert flipped[0] == first[0] and flipped[1] != first[1]
     assert reg.identities(layout([0.3, 0.25])) == first  # and back
+
+
+def _grid_chart(n=60, jitter=0.0, seed=0):
+    """Corner coordinates (F, 3, 2) of a triangulated grid on [-1, 1]^2 (a chart)."""
+    x = np.linspace(-1.0, 1.0, n)
+    xy = np.stack(np.meshgrid(x, x, indexing="ij"), -1).reshape(-1, 2)
+    xy = xy + jitter * (x[1] - x[0]) * np.random.default_rng(seed).normal(size=xy.shape)
+    i = np.arange(n - 1)
+    a = (i[:, None] * n + i[None, :]).ravel()
+    faces = np.concatenate([np.stack([a, a + n, a + 1], 1), np.stack([a + 1, a + n, a + n + 1], 1)])
+    return xy[faces]
+
+
+def test_fold_test_ignores_folds_of_single_triangles_but_not_of_the_surface():
+    """Noise that flips single triangles of a fine chart (reversed faces 2-6% of the
+    area) is not a fold: in cells of L_M / 16 it cancels (as in the signed-area
+    quadrature); a sheet turned over onto itself is one."""
+    from jaxmark.scheme.surface.charts import FOLD_CELL, fold_share, signed_areas
+
+    cell = FOLD_CELL * 1.0  # L_M = 1
+    assert fold_share(_grid_chart(), cell) == 0.0
+    noisy = _grid_chart(n=120, jitter=0.45)
+    a = signed_areas(noisy)
+    assert -a[a < 0].sum() / a[a > 0].sum() > 0.02  # the old, per-face rule: a fold
+    assert fold_share(noisy, cell) < 0.005
+    folded = _grid_chart(n=120).copy()
+    x = folded[..., 0]
+    folded[..., 0] = np.where(x > 0.5, 1.0 - x, x)  # the strip x > 0.5 turned over
+    assert fold_share(folded, cell) > 0.3
+    other = np.concatenate([_grid_chart(n=40), _grid_chart(n=40)[:, ::-1]])  # a reversed sheet
+    assert fold_share(other, cell) > 0.3

@@ -17,9 +17,18 @@ the vertices, and the same for every tessellation of the same surface.
 
 The patch's faces are those of the connected region, around the centre's face,
 of faces with a corner at l < L_M. A candidate is skipped when its chart folds:
-when the faces of that region whose chart image is reversed (negative signed
-area) weigh more than ``fold_ratio`` of the others (another sheet entered the
-chart, or the surface turns over).
+another sheet entered the chart, or the surface turns over. The test is on the
+chart plane, cut into square cells of side ``FOLD_CELL`` L_M: each face's chart
+area goes to the cell of its chart centroid, a cell is folded when its reversed
+area exceeds a third of its forward area, and the chart folds when its folded
+cells hold more than ``fold_ratio`` of its area (:func:`fold_share`). Noise that
+flips single triangles of a fine mesh reverses a few percent of each cell (the
+signed-area quadrature integrates through such folds); another sheet or the
+surface turned over onto itself reverses as much as it keeps. The rule once
+counted reversed faces one by one, a property of the triangles rather than of the
+surface: on igea (134k vertices) under 0.7% noise every candidate's reversed faces
+weighed 4-7% of its area, so no patch could be placed, and a detection tried all
+256 candidates at every scale (120-220 s); with the cells it places 7 in 4.5 s.
 """
 
 from __future__ import annotations
@@ -62,10 +71,33 @@ def signed_areas(xy: np.ndarray) -> np.ndarray:
     )
 
 
+FOLD_CELL = 1.0 / 16.0
+"""The side of the fold test's chart cells, in units of L_M (module docstring)."""
+
+
+def fold_share(xy: np.ndarray, cell: float) -> float:
+    """The folded share of the chart area of faces with corner coordinates xy
+    (F, 3, 2), in square cells of side ``cell`` (each face in the cell of its chart
+    centroid): a cell is folded when its reversed area exceeds a third of its
+    forward area (where one sheet lies, reversed triangles of noise are a few
+    percent of it; another sheet, or the surface turned over onto itself, is as
+    large as it); the share is the folded cells' area over all cells'."""
+    a = signed_areas(xy)
+    ij = np.floor(xy.mean(axis=1) / cell).astype(np.int64)
+    ij -= ij.min(axis=0)
+    _, inv = np.unique(ij[:, 0] * (int(ij[:, 1].max()) + 1) + ij[:, 1], return_inverse=True)
+    fwd = np.bincount(inv, weights=np.maximum(a, 0.0))
+    rev = np.bincount(inv, weights=np.maximum(-a, 0.0))
+    total = float((fwd + rev).sum())
+    folded = rev > fwd / 3.0
+    return float((fwd + rev)[folded].sum() / total) if total > 0 else 1.0
+
+
 def patch_faces(surface, frame, fold_ratio: float):
     """(faces (p,), fold) of a patch: the connected region of faces reaching l < L_M
-    around the centre's face, and the reversed share of its chart area; faces is
-    None when the chart folds (fold > fold_ratio)."""
+    around the centre's face, and its chart's reversed share (:func:`fold_share` in
+    cells of ``FOLD_CELL`` L_M); faces is None when the chart folds (fold >
+    fold_ratio)."""
     v, f = surface.vertices, surface.faces
     xy = chart_xy(v, frame.centre, frame.e1, frame.e2, frame.normal, frame.curvature)
     l = np.hypot(xy[:, 0], xy[:, 1])
@@ -75,7 +107,5 @@ def patch_faces(surface, frame, fold_ratio: float):
         return None, 1.0
     _, lab = csg.connected_components(surface.adjacency[cand][:, cand], directed=False)
     faces = cand[lab == lab[where]]
-    a = signed_areas(xy[f[faces]])
-    pos = a[a > 0].sum()
-    fold = float(-a[a < 0].sum() / pos) if pos > 0 else 1.0
+    fold = fold_share(xy[f[faces]], FOLD_CELL * frame.radius)
     return (faces if fold <= fold_ratio else None), fold
