@@ -54,11 +54,12 @@ class Params:
         surface_fold_ratio: with ``analysis="surface"``, a candidate is skipped when
             the reversed part of its region's chart image weighs more than this
             fraction of the rest (another sheet, or the surface turning over),
-            measured in chart cells of L_M / 16 so that folds of single triangles
+            measured in chart cells of L_M / 8 so that folds of single triangles
             (noise on a fine mesh) cancel (:mod:`jaxmark.scheme.surface.charts`).
-        min_coherence: a candidate is skipped when the mean normal of the surface
-            in its window, |int w n dA| / int w dA, is below this (two sheets or a
-            sharp fold in the window; ``analysis="surface"``).
+        min_coherence: a candidate is skipped when the vector area of the surface
+            in its Gaussian window, |int w n dA| / (2 pi s^2) (1 for a plane), is
+            below this (two sheets, a thin part or a fold in the window;
+            ``analysis="surface"``).
         n_candidates: candidate patches drawn from the key, tried in order until K
             are placed. The draws are prefix-stable (the first 128 of 256 are the
             128 drawn alone), so more candidates change only a key that placed

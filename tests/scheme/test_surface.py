@@ -489,7 +489,7 @@ def _grid_chart(n=60, jitter=0.0, seed=0):
 
 def test_fold_test_ignores_folds_of_single_triangles_but_not_of_the_surface():
     """Noise that flips single triangles of a fine chart (reversed faces 2-6% of the
-    area) is not a fold: in cells of L_M / 16 it cancels (as in the signed-area
+    area) is not a fold: in cells of L_M / 8 it cancels (as in the signed-area
     quadrature); a sheet turned over onto itself is one."""
     from jaxmark.scheme.surface.charts import FOLD_CELL, fold_share, signed_areas
 
@@ -505,3 +505,37 @@ def test_fold_test_ignores_folds_of_single_triangles_but_not_of_the_surface():
     assert fold_share(folded, cell) > 0.3
     other = np.concatenate([_grid_chart(n=40), _grid_chart(n=40)[:, ::-1]])  # a reversed sheet
     assert fold_share(other, cell) > 0.3
+
+
+def _grid_surface(n=81, noise=0.0, z=0.0, flip=False, seed=0):
+    """A triangulated square [-2, 2]^2 at height z (vertices, faces), optionally with
+    vertical noise of spread ``noise`` and reversed orientation."""
+    x = np.linspace(-2.0, 2.0, n)
+    xy = np.stack(np.meshgrid(x, x, indexing="ij"), -1).reshape(-1, 2)
+    h = z + noise * np.random.default_rng(seed).normal(size=len(xy))
+    i = np.arange(n - 1)
+    a = (i[:, None] * n + i[None, :]).ravel()
+    faces = np.concatenate([np.stack([a, a + n, a + 1], 1), np.stack([a + 1, a + n, a + n + 1], 1)])
+    return np.column_stack([xy, h]), (faces[:, ::-1] if flip else faces)
+
+
+def test_window_coherence_is_the_vector_area_that_roughness_leaves():
+    """The window's coherence |int w n dA| / (2 pi s^2): 1 on a plane, the same on the
+    plane made rough by noise that flips triangles (its area grows by a third), about
+    0 where two opposite sheets meet in the window."""
+    from jaxmark.scheme.surface.layout import Surface
+
+    def coherence(v, f):
+        surf = Surface(v, f)
+        c, r = np.zeros(3), np.array([0.0, 0.0, 1.0])
+        steps = surf.centre_steps(c, c - r, r, 0.3, surf.ball(c, 1.9))
+        return steps[0][0], float(surf.area.sum())
+
+    flat, area = coherence(*_grid_surface())
+    rough, rough_area = coherence(*_grid_surface(noise=0.03))
+    assert abs(flat - 1.0) < 1e-3
+    assert rough_area > 1.3 * area  # the old ratio, over int w dA, drops with it
+    assert abs(rough - flat) < 0.02
+    (v1, f1), (v2, f2) = _grid_surface(), _grid_surface(z=0.01, flip=True)
+    two, _ = coherence(np.concatenate([v1, v2]), np.concatenate([f1, f2 + len(v1)]))
+    assert two < 0.05

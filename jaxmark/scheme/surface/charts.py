@@ -29,6 +29,10 @@ counted reversed faces one by one, a property of the triangles rather than of th
 surface: on igea (134k vertices) under 0.7% noise every candidate's reversed faces
 weighed 4-7% of its area, so no patch could be placed, and a detection tried all
 256 candidates at every scale (120-220 s); with the cells it places 7 in 4.5 s.
+Cells of L_M / 8 rather than / 16: on the horse under 0.7% noise the crumpling
+reaches a sixteenth of L_M (folded cells: median 8.9% of a chart at L_M / 16,
+2.7% at L_M / 8); a fold or another sheet smaller than an eighth of the patch
+moves its coefficients little, the quadrature integrating through it.
 """
 
 from __future__ import annotations
@@ -71,7 +75,7 @@ def signed_areas(xy: np.ndarray) -> np.ndarray:
     )
 
 
-FOLD_CELL = 1.0 / 16.0
+FOLD_CELL = 1.0 / 8.0
 """The side of the fold test's chart cells, in units of L_M (module docstring)."""
 
 

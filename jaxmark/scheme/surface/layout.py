@@ -14,9 +14,15 @@ little):
 2. the line's crossing with the surface nearest q_j (skipped when a second
    crossing lies within ``LINE_MARGIN`` L_M: a decision an attack could flip);
 3. window: around that point, the Gaussian-weighted (width s = ``WINDOW`` L_M)
-   mean position and mean normal of the surface; the normal's coherence
-   |int w n dA| / int w dA says whether the window sees one sheet (a candidate
-   below ``min_coherence`` is skipped: two sheets or a sharp fold);
+   mean position and mean normal of the surface; the window's coherence
+   |int w n dA| / (2 pi s^2), its vector area against that of a plane through
+   the window, says whether it sees one sheet (a candidate below
+   ``min_coherence`` is skipped: two sheets, a thin part the window wraps, a
+   fold). The vector area of a piece of surface depends on its rim only, so
+   roughness inside the window leaves it: under 0.7% noise the median coherence
+   of the horse's windows stays 0.63-0.67 (clean) -> 0.66-0.67. The earlier
+   ratio |int w n dA| / int w dA divided by the area, which noise inflates
+   (0.50-0.53 -> 0.34-0.35: no patch could be placed);
 4. the centre c: where the line meets the plane through the window's mean along
    its normal, ``CENTRE_STEPS`` times with the window moved there. The centre
    therefore moves only with the surface's offset along the line: the earlier
@@ -162,7 +168,7 @@ class Surface:
         one jitted pass over the window's faces ``idx`` (gathered once; padded to
         :func:`support_size`: a window can hold most of the mesh, and the layout asks
         for about a hundred per analysis): per step, (coherence
-        |int w n dA| / int w dA, cosine of the line r with the unit mean normal nu,
+        |int w n dA| / (2 pi s^2), cosine of the line r with the unit mean normal nu,
         nu, the next centre), each step's window exp(-|p - c|^2 / 2 s^2) at the
         centre the step before gave. The caller tests each step in order; the steps
         after one that fails (an empty or cancelling window: coherence 0 or NaN)
@@ -240,7 +246,7 @@ def _centre_steps(points, point_area, normal, idx, mask, c, point, r, s):
         nu = nvec / norm
         cos_a = r @ nu
         c = point + ((mean - point) @ nu) / cos_a * r
-        out.append((norm / wsum, cos_a, nu, c))
+        out.append((norm / (2.0 * jnp.pi * s * s), cos_a, nu, c))
     return tuple(jnp.stack(t) for t in zip(*out, strict=True))
 
 
