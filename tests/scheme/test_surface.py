@@ -404,13 +404,13 @@ def test_coarse_mesh_embeds_in_a_few_iterations():
 
 def test_more_candidates_change_only_keys_that_ran_out():
     """The candidates and their watermark rows are prefix-stable in n_candidates, so
-    raising it changes only a key that placed fewer than K patches; on the genus-2
-    surface "bench key 2" places 6 of 7 within 128 candidates and 7 within the
+    raising it changes only a key that placed fewer than K patches; on the relief
+    plate "bench key 8" places 6 of 7 within 128 candidates and 7 within the
     default 256."""
     from jaxmark.scheme.keys import watermark_sequence
     from jaxmark.scheme.surface.layout import draw_candidates
 
-    streams = jaxmark.key_streams("bench key 2")
+    streams = jaxmark.key_streams("bench key 8")
     few, many = draw_candidates(streams, 128, 0.6, 0.9), draw_candidates(streams, 256, 0.6, 0.9)
     for a, b in zip(few, many, strict=True):
         np.testing.assert_array_equal(a, b[:128])
@@ -418,7 +418,7 @@ def test_more_candidates_change_only_keys_that_ran_out():
         np.asarray(watermark_sequence(streams, 128, 12)),
         np.asarray(watermark_sequence(streams, 256, 12))[:128],
     )
-    v, f = zoo_mesh("genus2")
+    v, f = zoo_mesh("plate")
     p = jaxmark.Params(analysis="surface")
     an = SurfaceAnalyzer(len(v), f, p)
     pr = an.prepare(v[an.vertices])
