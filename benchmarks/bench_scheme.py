@@ -182,6 +182,10 @@ def run_mesh(name: str, args, tmp: Path) -> dict:
                 "n": len(d), "seconds": time.perf_counter() - t0,
                 "mean": float(np.nanmean(d)), "std": float(np.nanstd(d)),
                 "rates": {str(p): float(np.mean(d >= thr[p])) for p in thr},
+                # The detector's own statement: the share of keys whose stated Pfa
+                # (saddlepoint, ``Detection.log10_pfa_low``) is at or below p.
+                "rates_detector": {str(p): float(np.mean([r["log10_pfa_low"] <= np.log10(p)
+                                                          for r in rows])) for p in thr},
                 "false_detections_at_pfa_1e-9": int(sum(r["watermarked"] for r in rows)),
             }  # fmt: skip
             print(label, json.dumps(res[f"h0_full_{label}"]), flush=True)
