@@ -220,7 +220,7 @@ def main():
                           "jax": __import__("jax").__version__, "platform": platform.platform(),
                           "jaxmark": jaxmark.__version__}  # fmt: skip
     results.setdefault("meshes", {})
-    tmp = out.parent / ".tmp_bench"
+    tmp = out.parent / f".tmp_bench_{os.getpid()}"  # runs side by side do not share it
     tmp.mkdir(parents=True, exist_ok=True)
     for name in args.meshes.split(","):
         results["meshes"][name] = run_mesh(name, args, tmp)
