@@ -28,7 +28,8 @@ surface turned over onto itself reverses as much as it keeps. The rule once
 counted reversed faces one by one, a property of the triangles rather than of the
 surface: on igea (134k vertices) under 0.7% noise every candidate's reversed faces
 weighed 4-7% of its area, so no patch could be placed, and a detection tried all
-256 candidates at every scale (120-220 s); with the cells it places 7 in 4.5 s.
+256 candidates at every scale (120-220 s); with the cells (and the window
+coherence of :mod:`.layout`) it places 7 in 5.6 s.
 Cells of L_M / 8 rather than / 16: on the horse under 0.7% noise the crumpling
 reaches a sixteenth of L_M (folded cells: median 8.9% of a chart at L_M / 16,
 2.7% at L_M / 8); a fold or another sheet smaller than an eighth of the patch
