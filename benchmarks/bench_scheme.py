@@ -41,6 +41,7 @@ from jaxmark.mesh.mesh_type import Mesh
 from jaxmark.mesh.writers import save_mesh
 from jaxmark.metrics import mrms
 from jaxmark.scheme.analysis import Analyzer
+from jaxmark.scheme.companding import detector_coefficients
 from jaxmark.scheme.embedder import h0_mean, strengths
 from jaxmark.scheme.keys import key_streams
 from jaxmark.scheme.statistics import (
@@ -105,6 +106,7 @@ def h0_full(mesh: Mesh, params: Params, n: int, offset: int) -> list[dict]:
 def h0_batch(coeffs, params: Params, n: int, seed: int) -> dict:
     c = strengths(params)
     rw = random_watermarks(seed, n, coeffs.shape[0], params.n_high)
+    coeffs = np.asarray(detector_coefficients(coeffs, params))  # what the lattice sees
     t0 = time.perf_counter()
     d_low, d_high = batch_detection_ratio(coeffs, rw, c, params.t_min, params.n_low, params.n_high)
     d_low = np.asarray(d_low)

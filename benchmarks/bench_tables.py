@@ -144,6 +144,7 @@ def main(argv=None) -> int:
     ap.add_argument("--attacks", default="paper")
     ap.add_argument("--analysis", default="smoothed", help="Params.analysis: smoothed or surface")
     ap.add_argument("--strength", type=float, help="Table I's c (default: Params' 0.01)")
+    ap.add_argument("--lattice-floor", type=float, default=0.0, help="Params.lattice_floor u0")
     ap.add_argument("--trials", type=int, default=10)
     ap.add_argument("--wrong-keys", type=int, default=10)
     ap.add_argument("--h0-sequences", type=int, default=1000)
@@ -183,7 +184,7 @@ def main(argv=None) -> int:
     attacks = resolve_attacks(args.attacks)
     table_c = {"strength": args.strength} if args.strength else {}
     settings = Settings(
-        params=Params(analysis=args.analysis, **table_c),
+        params=Params(analysis=args.analysis, lattice_floor=args.lattice_floor, **table_c),
         wrong_keys=args.wrong_keys,
         h0_sequences=args.h0_sequences,
         mrms_samples=args.mrms_samples,

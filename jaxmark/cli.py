@@ -1,7 +1,7 @@
 """The ``jaxmark`` command line.
 
     jaxmark embed IN OUT --key KEY [--strength C] [--patches K] [--n-low NL] [--n-high NH]
-        [--analysis smoothed|surface]
+        [--analysis smoothed|surface] [--lattice-floor U0]
     jaxmark detect IN --key KEY [--json] [--timings]
     jaxmark detect IN [IN ...] | DIR --key KEY   (one JSON line a suspect)
     jaxmark attack IN OUT NAME [--param name=value ...] --seed S
@@ -236,6 +236,11 @@ def build_parser() -> argparse.ArgumentParser:
             "--analysis", choices=("smoothed", "surface"),
             help="smoothed (default: the paper's, tied to the connectivity) or surface "
             "(a function of the surface: survives remeshing; weaker under noise)",
+        )  # fmt: skip
+        p.add_argument(
+            "--lattice-floor", type=float,
+            help="u0, the smallest lattice cell (default 0: the paper's relative lattice; "
+            "e.g. 0.02 keeps the small coefficients' votes under noise)",
         )  # fmt: skip
         p.add_argument("--tuned", help="per-degree strengths from `jaxmark tune` (a JSON file)")
 

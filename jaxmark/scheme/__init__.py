@@ -5,7 +5,7 @@ The public names below are re-exported by name and imported on first use (PEP 56
 so that importing one module of the scheme does not import all of it. Deeper names
 (the quadrature kernels, the statistics' building blocks) stay in their modules:
 :mod:`.params`, :mod:`.keys`, :mod:`.layout`, :mod:`.charts`, :mod:`.sampling`,
-:mod:`.analysis`, :mod:`.surface`, :mod:`.lattice`, :mod:`.embedder`,
+:mod:`.analysis`, :mod:`.surface`, :mod:`.lattice`, :mod:`.companding`, :mod:`.embedder`,
 :mod:`.watermark`, :mod:`.bands`, :mod:`.detection_ratio`, :mod:`.tail`,
 :mod:`.gaussian`, :mod:`.roc`, :mod:`.h0_sequences`, :mod:`.batch_detection`.
 (``detection_ratio`` is not re-exported: it names a module of the package.)
@@ -42,6 +42,7 @@ _EXPORTS = {
     ".charts": ("Chart", "build_chart"),
     ".sampling": ("PatchMap", "analysed_indices", "patch_coefficients", "patch_map"),
     ".lattice": ("embed_coefficients", "lattice_point", "quantize"),
+    ".companding": ("detector_coefficients", "embed_rule"),
     ".bands": ("band_masks",),
     ".detection_ratio": ("DetectionStats", "band_ratio", "quantization_residuals"),
     ".tail": ("h0_v_moments", "log_tail_saddlepoint", "threshold_for_pfa_saddlepoint"),

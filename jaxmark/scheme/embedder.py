@@ -51,9 +51,9 @@ import numpy as np
 import scipy.linalg as sla
 
 from jaxmark.mesh.geometry import vertex_areas
+from jaxmark.scheme.companding import detector_coefficients, embed_rule
 from jaxmark.scheme.detection_ratio import detection_ratio
 from jaxmark.scheme.keys import watermark_sequence
-from jaxmark.scheme.lattice import embed_coefficients
 from jaxmark.scheme.tail import h0_v_moments
 from jaxmark.spheroidal.coordinates import jacobi_to_cartesian
 from jaxmark.spheroidal.legendre import degrees_orders
@@ -133,10 +133,11 @@ def h0_mean(params) -> float:
 
 
 def ratios(coeffs, w, params):
-    """The detector's statistics for coefficients (K, n_coef) and watermarks (K, n_coef)."""
+    """The detector's statistics for coefficients (K, n_coef) and watermarks (K, n_coef)
+    (companded first where ``params.lattice_floor`` > 0)."""
     return detection_ratio(
-        coeffs, w, strengths(params), params.t_min, params.n_low, params.n_high,
-        mean=h0_mean(params),
+        detector_coefficients(coeffs, params), w, strengths(params), params.t_min,
+        params.n_low, params.n_high, mean=h0_mean(params),
     )  # fmt: skip
 
 
@@ -197,7 +198,7 @@ def closed_loop(analyzer: LoopAnalyzer, x0: np.ndarray, streams, verbose=None):
     def target_for(ident, coeffs):
         if ident not in targets:
             w = w_all[ident[0]]
-            t, moved = (np.asarray(v) for v in embed_coefficients(coeffs, w, cvec, p.t_min))
+            t, moved = (np.asarray(v) for v in embed_rule(coeffs, w, cvec, p))
             targets[ident] = np.where(moved, t, coeffs)
         return targets[ident]
 

@@ -19,6 +19,7 @@ still carry ``alpha`` load, the key ignored).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, fields, replace
 
@@ -83,6 +84,11 @@ class Params:
         reliability_noise: the per-vertex noise s in u that the weighted detector
             assumes, in units of the unit-radius mesh (None: estimated blindly from
             the suspect, :func:`jaxmark.scheme.reliability.noise_scale`).
+        lattice_floor: u0, the smallest cell of the lattice, in the units of the
+            coefficients (like t_min): 0 (the default) is the paper's relative
+            lattice; u0 > 0 compands every coefficient so that cells never fall
+            below about 2 c u0 wide and t_min leaves none out
+            (:mod:`jaxmark.scheme.companding`; needs strengths <= 0.5).
     """
 
     n_patches: int = 7
@@ -110,6 +116,7 @@ class Params:
     pfa: float = 1e-9
     detector: str = "ratio"
     reliability_noise: float | None = None
+    lattice_floor: float = 0.0
 
     def __post_init__(self):
         def bad(name, why):
@@ -148,6 +155,14 @@ class Params:
             bad("detector", "the weighted detector is implemented for analysis='smoothed'")
         if self.reliability_noise is not None and not self.reliability_noise > 0:
             bad("reliability_noise", "must be > 0 or None")
+        if not (math.isfinite(self.lattice_floor) and self.lattice_floor >= 0):
+            bad("lattice_floor", "must be a finite number >= 0")
+        if self.lattice_floor > 0:
+            top = max(self.strengths_by_degree or (self.strength, self.c_high))
+            if top > 0.5:
+                bad("lattice_floor", f"needs strengths <= 0.5 (the largest is {top:g})")
+            if self.detector == "weighted":
+                bad("detector", "the weighted detector needs the paper's lattice (lattice_floor=0)")
         if self.n_candidates < self.n_patches:
             bad("n_candidates", "must be >= n_patches")
 

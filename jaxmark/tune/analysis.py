@@ -133,12 +133,17 @@ class JaxSmoother:
 
 
 def require_smoothed_analysis(params) -> None:
-    """ValueError unless ``params.analysis`` is the smoothed one: the tuner's
-    differentiable re-analysis is that analysis only."""
+    """ValueError unless ``params.analysis`` is the smoothed one and the lattice the
+    paper's: the tuner's differentiable re-analysis and lattice model are those only."""
     if params.analysis != "smoothed":
         raise ValueError(
             "the tuner differentiates the smoothed analysis only; "
             f"Params(analysis={params.analysis!r}) is not supported yet"
+        )
+    if params.lattice_floor > 0:
+        raise ValueError(
+            "the tuner models the paper's lattice only; "
+            f"Params(lattice_floor={params.lattice_floor!r}) is not supported yet"
         )
 
 

@@ -1,0 +1,113 @@
+"""A floor under the lattice's cells: asinh companding of the coefficients (issue 15).
+
+The paper's lattice is relative: a coefficient u sits in a cell of width about 2c|u|.
+The attacks' change of a coefficient is not: vertex noise moves every coefficient of
+a patch by about the same absolute amount, s ||B_k|| (``benchmarks/results/surface/
+coefficient-noise``), so the small coefficients, whose cells are narrower than that,
+lose their votes, and most of the distortion goes to the large ones. At equal MRMS a
+lattice whose cells never fall below a floor keeps those votes (``results/companding``).
+
+The floor is made by companding each coefficient before the paper's lattice sees it,
+
+    h(u) = sign(u) r (|u| / u0 + sqrt(u^2 / u0^2 + 1)) = sign(u) r exp(asinh(|u| / u0)),
+
+so that log|h| = log r + asinh(|u| / u0): for |u| >> u0 the lattice's relative cells
+are relative cells of u (the paper's rule, unchanged), for |u| << u0 they are cells of
+fixed width u0 L in u (L = log((1 + c) / (1 - c)), about 2c): a dithered uniform
+quantizer, the additive noise's own shape. u0 (``Params.lattice_floor``) is in the
+units of the coefficients, like t_min. |h| >= r for every u, and r = REF_FACTOR t_min
+keeps |h (1 - c w)| >= t_min for c <= 1/2, so every analysed coefficient is in the
+lattice; t_min no longer leaves the small ones out. Empty slots (u = 0 exactly: the
+layout's unanalysed entries) stay 0, so they stay out of the lattice.
+
+|h| is even in u, so a coefficient that an attack moves across zero keeps its vote.
+The embedding moves h to the paper's target (eq. 49) and u to expand(target): a
+target below r (a lattice point no u reaches) is replaced by the next one up.
+``Params.lattice_floor = 0`` (the default) is the paper's lattice and changes nothing.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from jaxmark.scheme.bands import band_masks, n_max_from
+from jaxmark.scheme.lattice import embed_coefficients
+
+__all__ = ["REF_FACTOR", "compand", "detector_coefficients", "embed_rule", "expand"]
+
+REF_FACTOR = 2.0
+"""r / t_min: |h| >= r = 2 t_min, so |h (1 - c w)| >= t_min for every c <= 1/2."""
+
+
+def _f64(x):
+    return jnp.asarray(x, dtype=jnp.float64)
+
+
+@jax.jit
+def compand(u, floor, ref):
+    """h(u) (module docstring) for floor u0 > 0 and reference r > 0; exact zeros
+    stay zero. Any shapes that broadcast; float64."""
+    u = _f64(u)
+    a = jnp.abs(u) / _f64(floor)
+    h = _f64(ref) * (a + jnp.sqrt(a * a + 1.0))
+    return jnp.where(u == 0.0, 0.0, jnp.where(u < 0.0, -h, h))
+
+
+@jax.jit
+def expand(h, floor, ref):
+    """The inverse of :func:`compand` on |h| >= r: sign(h) u0 sinh(log(|h| / r));
+    zeros stay zero. Below the floor h carries u to about 1e-16 u0 absolute (h is
+    near r there), far inside a cell of u0 L."""
+    h = _f64(h)
+    a = jnp.abs(h) / _f64(ref)
+    safe = jnp.where(a > 0.0, a, 1.0)
+    # sinh(log a) = (a - 1)(a + 1) / 2a; a - 1 is exact near a = 1 (Sterbenz), so
+    # the only error is h's own: u0 times the rounding of |h| / r, about 1e-16 u0.
+    u = _f64(floor) * (safe - 1.0) * (safe + 1.0) / (2.0 * safe)
+    return jnp.where(h == 0.0, 0.0, jnp.where(h < 0.0, -u, u))
+
+
+def _low_band(n_coef: int, params) -> np.ndarray:
+    """(n_coef,) mask of the low band L_L: the floor applies to D_L's coefficients."""
+    return band_masks(n_max_from(n_coef), params.n_low, params.n_high)[0]
+
+
+def detector_coefficients(coeffs, params):
+    """The coefficients the lattice and the detector see: those of the low band
+    companded when ``params.lattice_floor > 0``, the rest (and everything where the
+    floor is 0, the paper's lattice) as they are. Works on numpy and JAX arrays,
+    inside jit too (``params`` is static). The high band keeps the paper's lattice:
+    its coefficients are small and many, so a floor there would spend the distortion
+    on D_H, which decides nothing."""
+    if not params.lattice_floor > 0:
+        return coeffs
+    low = _low_band(jnp.shape(coeffs)[-1], params)
+    h = compand(coeffs, params.lattice_floor, REF_FACTOR * params.t_min)
+    return jnp.where(low, h, _f64(coeffs))
+
+
+@jax.jit
+def _embed_companded(u, w, c, t_min, floor, low):
+    ref = REF_FACTOR * _f64(t_min)
+    h = compand(u, floor, ref)
+    t, moved = embed_coefficients(h, w, c, t_min)
+    # A lattice point below r is reached by no u: take the next one up (one cell).
+    c = _f64(c)
+    t = jnp.where(moved & (jnp.abs(t) < ref), t * (1.0 + c) / (1.0 - c), t)
+    t = jnp.where(moved, expand(t, floor, ref), u)
+    t_paper, moved_paper = embed_coefficients(u, w, c, t_min)
+    return jnp.where(low, t, t_paper), jnp.where(low, moved, moved_paper)
+
+
+def embed_rule(u, w, c, params):
+    """The embedding rule for coefficients u (..., n_coef) with watermark w and
+    strengths c (broadcastable): (wu, moved) as
+    :func:`jaxmark.scheme.lattice.embed_coefficients` gives them, on companded
+    low-band coefficients where ``params.lattice_floor > 0`` (wu back in the units
+    of u), the paper's eq. 49 elsewhere."""
+    if not params.lattice_floor > 0:
+        return embed_coefficients(u, w, c, params.t_min)
+    low = _low_band(np.shape(u)[-1], params)
+    return _embed_companded(u, w, c, params.t_min, params.lattice_floor, low)
