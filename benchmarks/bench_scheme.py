@@ -134,7 +134,7 @@ def h0_batch(coeffs, params: Params, n: int, seed: int) -> dict:
 
 
 def run_mesh(name: str, args, tmp: Path) -> dict:
-    params = Params(analysis=args.analysis)
+    params = Params(analysis=args.analysis, lattice_floor=args.lattice_floor)
     t0 = time.perf_counter()
     mesh = load_mesh(SHARED / name)
     t_load = time.perf_counter() - t0
@@ -211,6 +211,7 @@ def main():
     ap.add_argument("--repeat-check", action=argparse.BooleanOptionalAction, default=True)
     ap.add_argument("--shared", default=str(SHARED), help="folder of the reference meshes")
     ap.add_argument("--analysis", default="smoothed", choices=("smoothed", "surface"))
+    ap.add_argument("--lattice-floor", type=float, default=0.0, help="Params.lattice_floor u0")
     args = ap.parse_args()
     SHARED = Path(args.shared)
     if not SHARED.exists():

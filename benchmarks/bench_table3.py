@@ -308,6 +308,8 @@ def main(argv=None) -> int:
     ap.add_argument("--bits", type=int, default=64, help="Cho payload bits")
     ap.add_argument("--mrms-samples", type=int, default=100_000)
     ap.add_argument("--strength-spheroidal", type=float, help="skip jaxmark's strength search")
+    ap.add_argument("--analysis", default="smoothed", choices=("smoothed", "surface"))
+    ap.add_argument("--lattice-floor", type=float, default=0.0, help="Params.lattice_floor u0")
     ap.add_argument("--alpha-mean", type=float, help="skip Cho I's alpha search")
     ap.add_argument("--alpha-variance", type=float, help="skip Cho II's alpha search")
     ap.add_argument("--workers", type=int, default=0, help="0: one per core; 1: inline")
@@ -320,6 +322,8 @@ def main(argv=None) -> int:
     if not mesh.is_file():
         print(f"bench_table3: skipped, {mesh} not found (the shared meshes are absent)")
         return 0
+    from jaxmark import Params
+
     methods = tuple(m.strip() for m in args.methods.split(",") if m.strip())
     bad = [m for m in methods if m not in METHODS]
     if bad or not methods:
@@ -339,6 +343,7 @@ def main(argv=None) -> int:
         workers=args.workers,
         seed=args.seed,
         progress=not args.no_progress,
+        params=Params(analysis=args.analysis, lattice_floor=args.lattice_floor),
         given={
             "spheroidal": args.strength_spheroidal,
             "cho-mean": args.alpha_mean,
