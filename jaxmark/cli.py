@@ -239,8 +239,9 @@ def build_parser() -> argparse.ArgumentParser:
         )  # fmt: skip
         p.add_argument(
             "--lattice-floor", type=float,
-            help="u0, the smallest lattice cell (default 0: the paper's relative lattice; "
-            "e.g. 0.02 keeps the small coefficients' votes under noise)",
+            help="u0: below it the low band's lattice cells stop shrinking (about 2c u0 "
+            "wide; default 0: the paper's relative lattice; e.g. 0.02 keeps the small "
+            "coefficients' votes under noise on fine meshes)",
         )  # fmt: skip
         p.add_argument("--tuned", help="per-degree strengths from `jaxmark tune` (a JSON file)")
 

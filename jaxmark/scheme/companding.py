@@ -5,7 +5,8 @@ The attacks' change of a coefficient is not: vertex noise moves every coefficien
 a patch by about the same absolute amount, s ||B_k|| (``benchmarks/results/surface/
 coefficient-noise``), so the small coefficients, whose cells are narrower than that,
 lose their votes, and most of the distortion goes to the large ones. At equal MRMS a
-lattice whose cells never fall below a floor keeps those votes (``results/companding``).
+lattice whose cells never fall below a floor keeps those votes, on fine meshes
+(``benchmarks/results/surface/lattice-floor``).
 
 The floor is made by companding each coefficient before the paper's lattice sees it,
 

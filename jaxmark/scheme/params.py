@@ -86,8 +86,8 @@ class Params:
             the suspect, :func:`jaxmark.scheme.reliability.noise_scale`).
         lattice_floor: u0, the smallest cell of the lattice, in the units of the
             coefficients (like t_min): 0 (the default) is the paper's relative
-            lattice; u0 > 0 compands every coefficient so that cells never fall
-            below about 2 c u0 wide and t_min leaves none out
+            lattice; u0 > 0 compands every low-band coefficient so that its cell
+            is never narrower than about 2 c u0 and t_min leaves none out
             (:mod:`jaxmark.scheme.companding`; needs strengths <= 0.5).
     """
 
