@@ -24,6 +24,8 @@ A point x maps to ``scale * R @ (x - centroid)``.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from jaxmark.mesh.frame import Frame
@@ -39,14 +41,19 @@ _RULE = np.array(
 _RULE_W = np.array([9 / 40, _WA, _WA, _WA, _WB, _WB, _WB])
 
 
-def closed_triangles(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+def closed_triangles(
+    vertices: np.ndarray, faces: np.ndarray, loops=None, labels=None
+) -> np.ndarray:
     """(T, 3, 3) corner positions of the faces, each component oriented so that its
     closed volume is positive, plus one cone per boundary loop to the loop's
-    length-weighted centroid (see the module docstring)."""
+    length-weighted centroid (see the module docstring). ``loops`` (the faces'
+    :func:`~jaxmark.mesh.geometry.boundary_loops`) and ``labels`` (the vertices'
+    connected components) depend on the connectivity only: a caller that analyses
+    many positions of one mesh passes them."""
     v = np.asarray(vertices, dtype=np.float64)
     f = np.asarray(faces, dtype=np.int64)
     tris = [v[f]]
-    loops = boundary_loops(f)
+    loops = boundary_loops(f) if loops is None else loops
     for loop in loops:
         a, b = v[loop], v[np.roll(loop, -1)]
         length = np.linalg.norm(b - a, axis=1)
@@ -54,7 +61,7 @@ def closed_triangles(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
         tris.append(np.stack([b, a, np.broadcast_to(apex, a.shape)], axis=1))
     t = np.concatenate(tris)
     # Orientation per component (caps belong to their loop's component).
-    labels = connected_components(len(v), f)
+    labels = connected_components(len(v), f) if labels is None else labels
     comp = [labels[f[:, 0]]]
     for loop in loops:
         comp.append(np.full(len(loop), labels[loop[0]]))
@@ -93,19 +100,31 @@ def volume_moments(t: np.ndarray):
 
 def volume_frame(vertices: np.ndarray, faces: np.ndarray) -> Frame:
     """The volume-moment frame of a mesh; see the module docstring."""
-    t = closed_triangles(vertices, faces)
+    return framed_volume(vertices, faces)[0]
+
+
+def framed_volume(vertices: np.ndarray, faces: np.ndarray, loops=None, labels=None):
+    """(the volume-moment frame, the volume's covariance (3, 3) in that frame) of a
+    mesh: the second from the first integral, transformed (the moments of a solid
+    move with a similarity exactly), not integrated again. ``loops``, ``labels``:
+    see :func:`closed_triangles`."""
+    t = closed_triangles(vertices, faces, loops, labels)
     _, centroid, cov = volume_moments(t)
     evals, evecs = np.linalg.eigh(0.5 * (cov + cov.T))
     axes = evecs[:, ::-1].T.copy()
-    p = np.einsum("kj,tjd->tkd", _RULE, t) - centroid
     area_vec = 0.5 * np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
+    corners = t.reshape(-1, 3)
     for k in range(2):
         e = axes[k]
-        third = ((p @ e) ** 4 / 4.0) @ _RULE_W @ (area_vec @ e)
+        pe = (corners @ e).reshape(-1, 3) @ _RULE.T - centroid @ e  # (T, 7): rule points on e
+        p2 = pe * pe
+        third = ((p2 * p2 / 4.0) @ _RULE_W) @ (area_vec @ e)
         if third < 0:
             axes[k] = -axes[k]
     axes[2] = np.cross(axes[0], axes[1])
-    return Frame(centroid=centroid, rotation=axes, scale=float(np.sqrt(0.6 / evals.sum())))
+    scale = float(np.sqrt(0.6 / evals.sum()))
+    cov_n = scale**2 * axes @ cov @ axes.T
+    return Frame(centroid=centroid, rotation=axes, scale=scale), 0.5 * (cov_n + cov_n.T)
 
 
 def closing_structure(n_vertices: int, faces: np.ndarray):
@@ -150,6 +169,29 @@ def volume_moments_jax(y, structure, flip):
     m2 = jnp.stack([vol @ sq[:, 0], vol @ sq[:, 1], vol @ sq[:, 2], vol @ cr(0, 1), vol @ cr(0, 2),
                     vol @ cr(1, 2)]) / 20.0  # fmt: skip
     return jnp.concatenate([vol.sum()[None], m1, m2])
+
+
+def volume_moments_jacobian(y, structure, flip) -> np.ndarray:
+    """(10, n, 3): the derivative of :func:`volume_moments_jax` with respect to the
+    positions y (n, 3), compiled once per connectivity (reverse mode, 10 rows)."""
+    f, a, b, lid, n_loops = structure
+    return np.asarray(_moments_jacobian(y, f, a, b, lid, flip, n_loops))
+
+
+@functools.cache
+def _moments_jacobian_fn():
+    """The jitted Jacobian of :func:`volume_moments_jax` (built on first use: this
+    module does not import JAX until then)."""
+    import jax
+
+    def jac(y, f, a, b, lid, flip, n_loops):
+        return jax.jacrev(volume_moments_jax)(y, (f, a, b, lid, n_loops), flip)
+
+    return jax.jit(jac, static_argnums=6)
+
+
+def _moments_jacobian(y, f, a, b, lid, flip, n_loops):
+    return _moments_jacobian_fn()(y, f, a, b, lid, flip, n_loops)
 
 
 def triangle_flips(vertices, structure) -> np.ndarray:

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import jaxmark
-from jaxmark.mesh.volume import volume_frame
+from jaxmark.mesh.volume import closed_triangles, framed_volume, volume_frame, volume_moments
 from jaxmark.mesh.zoo import zoo_mesh
 from jaxmark.scheme.surface import SurfaceAnalyzer
 from jaxmark.scheme.surface.charts import chart_xy
@@ -31,6 +31,22 @@ def test_volume_frame_is_similarity_invariant(blob):
     w = s * v @ r.T + t
     a, b = volume_frame(v, f), volume_frame(w, f)
     np.testing.assert_allclose(a.apply(v), b.apply(w), atol=1e-10)
+
+
+@pytest.mark.parametrize("name", ["torus", "hemisphere", "components"])
+def test_framed_volume_covariance_is_the_normalized_solids(name):
+    """The covariance framed_volume transforms from the first integral is the one the
+    normalized surface's own closed volume gives (what the layout's key lines use),
+    and the precomputed loops and labels change nothing."""
+    from jaxmark.mesh.geometry import boundary_loops, connected_components
+
+    v, f = zoo_mesh(name)
+    frame, cov = framed_volume(v, f)
+    _, _, direct = volume_moments(closed_triangles(frame.apply(v), f))
+    np.testing.assert_allclose(cov, direct, atol=1e-12)
+    again, cov2 = framed_volume(v, f, boundary_loops(f), connected_components(len(v), f))
+    assert np.array_equal(again.rotation, frame.rotation) and np.array_equal(cov2, cov)
+    assert np.isclose(np.trace(cov), 0.6)  # a unit ball maps to a unit ball
 
 
 @pytest.mark.parametrize("name", ["torus", "hemisphere", "components"])
@@ -84,7 +100,10 @@ def test_patch_map_matches_finite_differences(analysed):
     y, f = a.normalized, an.faces
     rng = np.random.default_rng(1)
     for col in rng.choice(len(m.columns), 3, replace=False):
-        i, h = m.columns[col], 1e-6
+        # h near eps^(1/3), the central difference's best step: at h = 1e-6 its
+        # rounding error reached the tolerance (1.1e-6 relative on one column,
+        # against 8.6e-8 at 1e-5), so a change of the frame by 3e-16 failed it.
+        i, h = m.columns[col], 1e-5
         ys = []
         for sgn in (1, -1):
             yy = y.copy()
@@ -220,13 +239,10 @@ def test_full_map_follows_the_patch_frames(analysed, monkeypatch):
 
     an, v, a = analysed
     a = an.with_maps(a)
-    monkeypatch.setattr(surface_analysis, "volume_frame", lambda x, faces: a.frame)
     # The candidates' line directions come from the volume's covariance, which the
     # step holds with the same rows: hold it here too.
-    held = surface_analysis.volume_moments(
-        surface_analysis.closed_triangles(a.normalized, an.faces)
-    )
-    monkeypatch.setattr(surface_analysis, "volume_moments", lambda t: held)
+    _, _, held = volume_moments(closed_triangles(a.normalized, an.faces))
+    monkeypatch.setattr(surface_analysis, "framed_volume", lambda *args: (a.frame, held))
     dirs = an.step_directions(a)
     assert np.allclose(np.linalg.norm(dirs, axis=1), 1.0)
     st = jaxmark.key_streams("surface test")
@@ -456,6 +472,42 @@ def test_frame_derivative_holds_the_first_centre(analysed):
         assert np.all(np.isfinite(np.asarray(fit)))
 
 
+def test_window_jacobian_through_four_sums_is_the_full_jacobian(analysed):
+    """The window's Jacobian, taken in reverse mode over its four sums (cw . nu and the
+    vector area) and chained through the head, equals the plain 12-row reverse-mode
+    Jacobian of :func:`window_of_surface`, and its head is the function's value."""
+    import jax
+    import jax.numpy as jnp
+
+    from jaxmark.scheme.surface.layout import (
+        _along,
+        padded_corners,
+        window_jacobian,
+        window_of_surface,
+    )
+
+    an, _, a = analysed
+    dirs = an.step_directions(a)
+    for q in a.patches[:3]:
+        near, win, _ = (padded_corners(a.normalized, an.faces, idx) for idx in q.frame.support)
+        trip = [(jnp.asarray(t), jnp.asarray(m), jnp.asarray(dirs[an.faces[full]]))
+                for t, m, full in (near, win)]  # fmt: skip
+        args = (jnp.asarray(q.point), jnp.asarray(q.direction), jnp.asarray(q.reference))
+        head, jn, jw = window_jacobian(*trip, *args, q.frame.radius)
+
+        def f(tn, tw, trip=trip, args=args, radius=q.frame.radius):
+            return window_of_surface((tn, trip[0][1]), (tw, trip[1][1]), *args, radius)
+
+        full_n, full_w = jax.jacrev(f, argnums=(0, 1))(trip[0][0], trip[1][0])
+        np.testing.assert_allclose(np.asarray(head), np.asarray(f(trip[0][0], trip[1][0])),
+                                   rtol=0, atol=1e-14)  # fmt: skip
+        want = np.asarray(_along(full_w, trip[1][2]))
+        np.testing.assert_allclose(np.asarray(jw), want, rtol=0, atol=1e-10 * np.abs(want).max())
+        assert np.abs(want).max() > 1e-3
+        np.testing.assert_allclose(np.asarray(jn), np.asarray(_along(full_n, trip[0][2])),
+                                   rtol=0, atol=1e-12)  # fmt: skip
+
+
 def test_a_candidate_at_another_scale_is_another_patch():
     """The closed loop keys targets, aims and maps by patch, a candidate at a scale:
     the radius unit's drift between iterates (1e-4) keeps the patch, a layout that
@@ -519,17 +571,62 @@ def _grid_surface(n=81, noise=0.0, z=0.0, flip=False, seed=0):
     return np.column_stack([xy, h]), (faces[:, ::-1] if flip else faces)
 
 
+def _reference_window_steps(surf, c, point, r, radius, n_steps):
+    """The layout's centre steps for one window, the obvious way: numpy over the faces
+    within the window's reach of the first centre (:meth:`Surface.ball`)."""
+    from jaxmark.scheme.surface.layout import WINDOW, window_reach
+
+    s = WINDOW * radius
+    idx = surf.ball(c, window_reach(radius))
+    pts, area, nrm = surf.points[idx], surf.point_area[idx], surf.normal[idx]
+    out = []
+    for _ in range(n_steps):
+        w = np.exp(-((pts - c) ** 2).sum(axis=2) / (2 * s * s)) * area  # (P, 7)
+        mean = np.einsum("fk,fkd->d", w, pts) / w.sum()
+        nvec = w.sum(axis=1) @ nrm
+        nu = nvec / np.linalg.norm(nvec)
+        c = point + ((mean - point) @ nu) / (r @ nu) * r
+        out.append((np.linalg.norm(nvec) / (2 * np.pi * s * s), r @ nu, nu, c))
+    return out
+
+
+def test_batched_windows_are_each_window_alone(blob):
+    """The batched window kernel against the numpy reference, row by row; and a row's
+    result is bit for bit the same alone or beside other windows (which make the
+    kernel visit more chunks)."""
+    from jaxmark.scheme.surface.layout import CENTRE_STEPS, Surface
+
+    v, f = blob
+    surf = Surface(v / np.abs(v).max(), f)
+    rng = np.random.default_rng(3)
+    faces = rng.choice(len(f), 6, replace=False)
+    c0 = surf.centroid[faces]
+    r = c0 / np.linalg.norm(c0, axis=1, keepdims=True)
+    point, radius = 0.5 * c0, rng.uniform(0.1, 0.5, 6)
+    batch = surf.window_steps(c0, point, r, radius)
+    for k in range(6):
+        alone = surf.window_steps(c0[k : k + 1], point[k : k + 1], r[k : k + 1], radius[k : k + 1])
+        for a, b in zip(alone, batch, strict=True):
+            assert np.array_equal(a[0], b[k])
+        want = _reference_window_steps(surf, c0[k], point[k], r[k], radius[k], CENTRE_STEPS)
+        for step, (coh, cos_a, nu, c) in enumerate(want):
+            np.testing.assert_allclose(batch[0][k, step], coh, rtol=1e-12)
+            np.testing.assert_allclose(batch[1][k, step], cos_a, rtol=1e-12)
+            np.testing.assert_allclose(batch[2][k, step], nu, atol=1e-12)
+            np.testing.assert_allclose(batch[3][k, step], c, atol=1e-12)
+
+
 def test_window_coherence_is_the_vector_area_that_roughness_leaves():
     """The window's coherence |int w n dA| / (2 pi s^2): 1 on a plane, the same on the
     plane made rough by noise that flips triangles (its area grows by a third), about
     0 where two opposite sheets meet in the window."""
-    from jaxmark.scheme.surface.layout import Surface
+    from jaxmark.scheme.surface.layout import WINDOW, Surface
 
     def coherence(v, f):
         surf = Surface(v, f)
         c, r = np.zeros(3), np.array([0.0, 0.0, 1.0])
-        steps = surf.centre_steps(c, c - r, r, 0.3, surf.ball(c, 1.9))
-        return steps[0][0], float(surf.area.sum())
+        coh, _, _, _ = surf.window_steps(c[None], (c - r)[None], r[None], [0.3 / WINDOW])
+        return coh[0, 0], float(surf.area.sum())
 
     flat, area = coherence(*_grid_surface())
     rough, rough_area = coherence(*_grid_surface(noise=0.03))

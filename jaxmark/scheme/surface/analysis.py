@@ -28,14 +28,12 @@ import jax
 import numpy as np
 
 from jaxmark.mesh.frame import Frame
-from jaxmark.mesh.geometry import boundary_loops, vertex_normals
+from jaxmark.mesh.geometry import boundary_loops, connected_components, vertex_normals
 from jaxmark.mesh.volume import (
-    closed_triangles,
     closing_structure,
+    framed_volume,
     triangle_flips,
-    volume_frame,
-    volume_moments,
-    volume_moments_jax,
+    volume_moments_jacobian,
 )
 from jaxmark.scheme.analysis import PatchError, largest_component
 from jaxmark.scheme.keys import full_layout
@@ -46,13 +44,16 @@ from jaxmark.scheme.surface.layout import (
     PatchFrame,
     Surface,
     draw_candidates,
+    face_adjacency,
     frame_jacobian,
     line_directions,
+    line_start,
     padded_corners,
     place_frame,
     segment_distance,
 )
 from jaxmark.scheme.surface.quadrature import patch_coefficients, patch_derivatives
+from jaxmark.scheme.surface.window import WINDOW_BATCH
 from jaxmark.spheroidal.coordinates import cartesian_to_jacobi
 from jaxmark.spheroidal.legendre import degrees_orders, n_coefs
 
@@ -133,7 +134,9 @@ class SurfaceAnalyzer:
         self.keep = ~((dn[rows] == 1) & (np.abs(dm[rows]) == 1))
         self.rows = rows[self.keep]
         self.closing = closing_structure(len(self.vertices), self.faces)
-        loops = boundary_loops(self.faces)
+        self.loops = loops = boundary_loops(self.faces)
+        self.labels = connected_components(len(self.vertices), self.faces)
+        self.face_adjacency = face_adjacency(self.faces, len(self.vertices))
         self.boundary_edges = (
             np.concatenate([np.stack([lp, np.roll(lp, -1)], axis=1) for lp in loops])
             if loops
@@ -151,8 +154,8 @@ class SurfaceAnalyzer:
         """(10, n): the derivatives of the enclosed volume's moments (the frame's
         data) with respect to the vertices' u; the embedder's step keeps them."""
         flip = triangle_flips(a.normalized, self.closing)
-        jac = jax.jacrev(volume_moments_jax)(jax.device_put(a.normalized), self.closing, flip)
-        return np.einsum("qnd,nd->qn", np.asarray(jac), self.step_directions(a))
+        jac = volume_moments_jacobian(a.normalized, self.closing, flip)
+        return np.einsum("qnd,nd->qn", jac, self.step_directions(a))
 
     def step_directions(self, a: SurfaceAnalysis) -> np.ndarray:
         """(n, 3) the direction the embedder moves each vertex along, in the
@@ -166,12 +169,12 @@ class SurfaceAnalyzer:
     def prepare(self, x: np.ndarray) -> Prepared:
         """The key-independent part of the analysis of positions x (n, 3): the frame,
         the normalized surface and its spheroidal coordinates."""
-        frame = volume_frame(x, self.faces)
+        frame, cov = framed_volume(x, self.faces, self.loops, self.labels)
         y = frame.apply(np.asarray(x, dtype=np.float64))
         lam, phi, u = (np.asarray(a) for a in cartesian_to_jacobi(y, self.params.eps))
-        _, _, cov = volume_moments(closed_triangles(y, self.faces))
-        return Prepared(frame=frame, normalized=y, surface=Surface(y, self.faces),
-                        jacobi=(lam, phi, u), covariance=0.5 * (cov + cov.T))  # fmt: skip
+        surface = Surface(y, self.faces, self.face_adjacency)
+        return Prepared(frame=frame, normalized=y, surface=surface,
+                        jacobi=(lam, phi, u), covariance=cov)  # fmt: skip
 
     def _place(self, surface, cand, dirs, unit):
         """Try the candidates in order, each at the largest scale of ``PATCH_SCALES``
@@ -217,19 +220,60 @@ class SurfaceAnalyzer:
                     return "boundary band"
             return None
 
+        hits = {}  # candidate -> its line's crossings (the same at every scale)
+        steps = {}  # (candidate, scale) -> its window's centre steps
+        n_scales = len(PATCH_SCALES)
+
+        def hits_of(j):
+            if j not in hits:
+                hits[j] = surface.line_hits(cand.points[j], dirs[j])
+            return hits[j]
+
+        def radius(j, k):
+            return cand.radii[j] * unit * PATCH_SCALES[k]
+
+        def steps_of(j, k):
+            """The window steps of candidate j at scale k. On a miss, the windows of the
+            next ``WINDOW_BATCH`` (candidate, scale) pairs in the order they would be
+            tried, from (j, k) on, are evaluated in one pass (speculatively: the
+            loop below may stop before it needs them)."""
+            if (j, k) not in steps:
+                rows = []
+                for jj in range(j, p.n_candidates):
+                    for kk in range(k if jj == j else 0, n_scales):
+                        c0 = line_start(
+                            cand.points[jj], dirs[jj], cand.references[jj], radius(jj, kk),
+                            hits_of(jj),
+                        )  # fmt: skip
+                        if not isinstance(c0, str) and (jj, kk) not in steps:
+                            rows.append((jj, kk, c0))
+                    if len(rows) >= WINDOW_BATCH:
+                        break
+                rows = rows[:WINDOW_BATCH]
+                if not rows:
+                    return None
+                out = surface.window_steps(
+                    np.array([c for _, _, c in rows]),
+                    cand.points[[jj for jj, _, _ in rows]],
+                    dirs[[jj for jj, _, _ in rows]],
+                    np.array([radius(jj, kk) for jj, kk, _ in rows]),
+                )
+                for i, (jj, kk, _) in enumerate(rows):
+                    steps[(jj, kk)] = tuple(a[i] for a in out)
+            return steps.get((j, k))
+
         for j in range(p.n_candidates):
-            hits = surface.line_hits(cand.points[j], dirs[j])  # the same at every scale
-            for scale in PATCH_SCALES:
-                r = cand.radii[j] * unit * scale
+            for k in range(n_scales):
                 fr = place_frame(
                     surface,
                     cand.points[j],
                     dirs[j],
                     cand.references[j],
-                    r,
+                    radius(j, k),
                     p.min_coherence,
-                    hits,
+                    hits_of(j),
                     centre_test,  # tested as soon as the centre is known
+                    lambda j=j, k=k: steps_of(j, k),
                 )
                 if fr == "boundary band":
                     break

@@ -57,6 +57,7 @@ import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
 from jaxmark.scheme.sampling import RULE_POINTS, RULE_WEIGHTS
+from jaxmark.scheme.surface.window import WindowTable
 
 SEED_RADIUS = 1.2
 WINDOW = 0.7
@@ -134,9 +135,11 @@ class Surface:
     on every face (the window's and the curvature fit's integrals), a k-d tree of
     the centroids, and the face adjacency across edges (for the patch's connected
     region). The integrals once took one point per face, the centroid: an error of
-    order (face / window)^2 that a new tessellation changes."""
+    order (face / window)^2 that a new tessellation changes. ``adjacency``: the
+    face adjacency (:func:`face_adjacency`), when the caller has it (it depends on
+    the connectivity only)."""
 
-    def __init__(self, vertices: np.ndarray, faces: np.ndarray):
+    def __init__(self, vertices: np.ndarray, faces: np.ndarray, adjacency=None):
         self.vertices = vertices
         self.faces = faces
         tri = vertices[faces]
@@ -151,42 +154,34 @@ class Surface:
         self.point_area = self.area[:, None] * RULE_WEIGHTS[None, :]  # (m, 7)
         self.tree = cKDTree(self.centroid)
         self.total_area = float(self.area.sum())
-        self.adjacency = face_adjacency(faces, len(vertices))
+        self.adjacency = face_adjacency(faces, len(vertices)) if adjacency is None else adjacency
         # A face can meet a line only if its centroid lies within its farthest
         # corner's distance of it.
         self.reach2 = (
             float(((tri - self.centroid[:, None]) ** 2).sum(axis=2).max()) if len(faces) else 0.0
         )
-        self._device = None
+        self._windows = None
 
     def ball(self, c: np.ndarray, reach: float) -> np.ndarray:
         """Indices of the faces whose centroid lies within ``reach`` of c."""
         return np.asarray(self.tree.query_ball_point(c, reach), dtype=np.int64)
 
-    def centre_steps(self, c, point, r, s: float, idx: np.ndarray):
-        """Step 4's ``CENTRE_STEPS`` fixed-point steps from the first centre c, all in
-        one jitted pass over the window's faces ``idx`` (gathered once; padded to
-        :func:`support_size`: a window can hold most of the mesh, and the layout asks
-        for about a hundred per analysis): per step, (coherence
-        |int w n dA| / (2 pi s^2), cosine of the line r with the unit mean normal nu,
-        nu, the next centre), each step's window exp(-|p - c|^2 / 2 s^2) at the
-        centre the step before gave. The caller tests each step in order; the steps
-        after one that fails (an empty or cancelling window: coherence 0 or NaN)
-        are not used. None when ``idx`` is empty."""
-        if len(idx) == 0:
-            return None
-        if self._device is None:
-            self._device = (
-                jax.device_put(np.ascontiguousarray(self.points.transpose(2, 0, 1))),
-                jax.device_put(self.point_area),
-                jax.device_put(np.ascontiguousarray(self.normal.T)),
-            )
-        full, mask = padded_support(idx)
-        out = _centre_steps(
-            *self._device, jax.device_put(full), jax.device_put(mask), c, point, r, float(s)
+    def window_steps(self, c0, point, direction, radius):
+        """Step 4's ``CENTRE_STEPS`` fixed-point steps for B windows at once (rows:
+        first centre c0, key point, unit line direction (each (B, 3)), radius (B,)):
+        per window and step, (coherence |int w n dA| / (2 pi s^2), cosine of the
+        line r with the unit mean normal nu, nu, the next centre) as arrays (B, S),
+        (B, S), (B, S, 3), (B, S, 3), each step's window exp(-|p - c|^2 / 2 s^2)
+        (s = ``WINDOW`` radius) at the centre the step before gave, over the faces
+        within :func:`window_reach` of c0 (:class:`WindowTable`). The caller tests
+        each step in order; the steps after one that fails (an empty or cancelling
+        window: coherence 0 or NaN) are not used."""
+        if self._windows is None:
+            self._windows = WindowTable(self.centroid, self.points, self.point_area, self.normal)
+        radius = np.asarray(radius, dtype=np.float64)
+        return self._windows.steps(
+            c0, point, direction, WINDOW * radius, window_reach(radius), CENTRE_STEPS
         )
-        coh, cos_a, nu, cen = (np.asarray(t) for t in out)
-        return [(float(coh[k]), float(cos_a[k]), nu[k], cen[k]) for k in range(CENTRE_STEPS)]
 
     def line_hits(self, q: np.ndarray, r: np.ndarray) -> list:
         """Every crossing of the line q + t r (r a unit vector) with the surface, as
@@ -202,8 +197,14 @@ class Surface:
         return [(int(near[i]), float(t[i])) for i in h]
 
     def line_hit(self, c: np.ndarray, nu: np.ndarray, reach: float):
-        """(face, point) where the line c + t nu meets the surface, smallest |t|, or None."""
-        idx = np.asarray(self.tree.query_ball_point(c, reach), dtype=np.int64)
+        """(face, point) where the line c + t nu (nu a unit vector) meets the faces
+        whose centroid lies within ``reach`` of c, smallest |t|, or None. Only the
+        faces near the line (their centroid within their farthest corner's distance
+        of it) are tested: no other face can meet it."""
+        d = self.centroid - c
+        along = d @ nu
+        d2 = np.einsum("ij,ij->i", d, d)
+        idx = np.flatnonzero((d2 <= reach * reach) & (d2 - along * along <= self.reach2))
         if len(idx) == 0:
             return None
         t, hit = _crossings(self.vertices[self.faces[idx]], c, nu)
@@ -224,30 +225,10 @@ class Surface:
         return float(_paraboloid(w, t2, d @ nu)), idx
 
 
-@jax.jit
-def _centre_steps(points, point_area, normal, idx, mask, c, point, r, s):
-    """The ``CENTRE_STEPS`` steps of :meth:`Surface.centre_steps` over the faces idx
-    (P,), masked: (coherence (S,), cosine (S,), unit normal (S, 3), next centre
-    (S, 3)). points (3, m, 7) and normal (3, m) by coordinate (one gather per
-    coordinate: twice as fast as gathering (P, 7, 3) rows), gathered once for all
-    steps."""
-    px, py, pz = points[0][idx], points[1][idx], points[2][idx]
-    area = point_area[idx] * mask[:, None]
-    nx, ny, nz = normal[0][idx], normal[1][idx], normal[2][idx]
-    out = []
-    for _ in range(CENTRE_STEPS):
-        d2 = (px - c[0]) ** 2 + (py - c[1]) ** 2 + (pz - c[2]) ** 2
-        w = jnp.exp(-d2 / (2 * s * s)) * area
-        wf = w.sum(axis=1)
-        wsum = w.sum()
-        mean = jnp.stack([jnp.sum(w * px), jnp.sum(w * py), jnp.sum(w * pz)]) / wsum
-        nvec = jnp.stack([wf @ nx, wf @ ny, wf @ nz])
-        norm = jnp.linalg.norm(nvec)
-        nu = nvec / norm
-        cos_a = r @ nu
-        c = point + ((mean - point) @ nu) / cos_a * r
-        out.append((norm / (2.0 * jnp.pi * s * s), cos_a, nu, c))
-    return tuple(jnp.stack(t) for t in zip(*out, strict=True))
+def window_reach(radius):
+    """How far from the first centre a window's faces reach: 4 s + L_M (s = ``WINDOW``
+    L_M; the centre steps move the window by less than L_M)."""
+    return 4.0 * WINDOW * radius + radius
 
 
 def segment_distance(c: np.ndarray, edges: np.ndarray) -> float:
@@ -298,6 +279,22 @@ def face_adjacency(faces: np.ndarray, n_vertices: int) -> sp.csr_matrix:
     return (a + a.T).tocsr()
 
 
+def line_start(point, direction, reference, radius: float, hits):
+    """Steps 1-2 of the module docstring for one candidate at one radius: the first
+    centre (3,), where the candidate's line first crosses the surface, or the reason
+    (a short string) it is skipped. ``hits``: the line's crossings
+    (:meth:`Surface.line_hits`)."""
+    if not np.linalg.norm(direction) > 0.5:
+        return "key point at the centre"
+    if np.linalg.norm(_across(reference, direction, normalize=False)) < MIN_REFERENCE:
+        return "reference"
+    if len(hits) == 0:
+        return "no surface along the line"
+    if len(hits) > 1 and abs(hits[1][1]) - abs(hits[0][1]) < LINE_MARGIN * radius:
+        return "ambiguous"
+    return point + hits[0][1] * direction
+
+
 def place_frame(
     surface: Surface,
     point,
@@ -307,6 +304,7 @@ def place_frame(
     min_coherence: float,
     hits=None,
     centre_test=None,
+    steps=None,
 ):
     """Steps 2-6 of the module docstring for one candidate (its key point, the unit
     direction of its line, see :func:`line_directions`, and its reference): a
@@ -314,33 +312,32 @@ def place_frame(
     crossings (:meth:`Surface.line_hits`), which do not depend on the radius, when
     the caller tries several. ``centre_test(c, radius)``: the caller's own tests of
     the centre (None, or its reason to skip), run as soon as the centre is known, so
-    that a candidate the caller would reject costs no normal and no curvature fit."""
-    s = WINDOW * radius
+    that a candidate the caller would reject costs no normal and no curvature fit.
+    ``steps()``: the window's centre steps for this candidate and radius (one row
+    of :meth:`Surface.window_steps`), asked for once the line has given a first
+    centre, when the caller evaluates windows in batches."""
     r = direction
-    if not np.linalg.norm(r) > 0.5:
-        return "key point at the centre"
-    if np.linalg.norm(_across(reference, r, normalize=False)) < MIN_REFERENCE:
-        return "reference"
     hits = surface.line_hits(point, r) if hits is None else hits
-    if len(hits) == 0:
-        return "no surface along the line"
-    if len(hits) > 1 and abs(hits[1][1]) - abs(hits[0][1]) < LINE_MARGIN * radius:
-        return "ambiguous"
+    c = line_start(point, r, reference, radius, hits)
+    if isinstance(c, str):
+        return c
     near = np.array([hits[0][0]], dtype=np.int64)
-    c = point + hits[0][1] * r
-    win = surface.ball(c, 4.0 * s + radius)
-    steps = surface.centre_steps(c, point, r, s, win) or [(0.0, np.nan, None, c)]
-    for coh, cos_a, _, _ in steps:
-        if not (coh >= min_coherence and np.isfinite(cos_a)):  # also empty or cancelling
+    if steps is None:
+        row = tuple(a[0] for a in surface.window_steps(c[None], point[None], r[None], [radius]))
+    else:
+        row = steps()
+    coh, cos_a, nus, centres = row
+    for k in range(CENTRE_STEPS):
+        if not (coh[k] >= min_coherence and np.isfinite(cos_a[k])):  # also empty or cancelling
             return "coherence"
-        if abs(cos_a) < MIN_INCIDENCE:
+        if abs(cos_a[k]) < MIN_INCIDENCE:
             return "grazing"
-    coh, _, nu, c = steps[-1]
+    coh, nu, c_next = float(coh[-1]), nus[-1], centres[-1]
     if centre_test is not None:
-        reason = centre_test(c, radius)
+        reason = centre_test(c_next, radius)
         if reason is not None:
             return reason
-    hit = surface.line_hit(c, nu, 2.0 * radius)
+    hit = surface.line_hit(c_next, nu, 2.0 * radius)
     if hit is None:
         return "no surface along the normal"
     face, _ = hit
@@ -348,8 +345,9 @@ def place_frame(
     t = t - (t @ nu) * nu
     e1 = t / np.linalg.norm(t)
     e2 = np.cross(nu, e1)
-    k, fit = surface.curvature(c, e1, e2, nu, CURVATURE_REACH * radius)
-    return PatchFrame(c, e1, e2, nu, k, float(radius), face, coh, (near, win, fit))
+    k, fit = surface.curvature(c_next, e1, e2, nu, CURVATURE_REACH * radius)
+    win = surface.ball(c, window_reach(radius))
+    return PatchFrame(c_next, e1, e2, nu, k, float(radius), face, coh, (near, win, fit))
 
 
 def _across(reference, r, normalize=True):
@@ -373,12 +371,12 @@ def _faces_data(tri):
     )
 
 
-def window_of_surface(near, win, point, direction, reference, radius):
-    """Steps 4-5 of :func:`place_frame` as a JAX function: (12,) = c, e1, e2, nu from
-    the corner positions of ``near`` (the face the key's line meets first) and
-    ``win`` (the window's faces), each a (corners (P, 3, 3), mask (P,)) pair (padding
-    rows masked out). The same arithmetic as :func:`place_frame`, for the embedder's
-    derivatives of the frame with respect to the vertices."""
+def window_sums(near, win, point, direction, radius):
+    """(cw (3,), nvec (3,)): the weighted mean position and vector area of the last
+    of the window's ``CENTRE_STEPS`` steps (step 4 of :func:`place_frame`) as a JAX
+    function of the corner positions of ``near`` (the face the key's line meets
+    first) and ``win`` (the window's faces), each a (corners (P, 3, 3), mask (P,))
+    pair (padding rows masked out). The same arithmetic as :func:`place_frame`."""
     s = WINDOW * radius
     r = direction
     (tri, _) = near
@@ -391,18 +389,39 @@ def window_of_surface(near, win, point, direction, reference, radius):
     (tri, mask) = win
     pts, parea, avec = _faces_data(tri)
     rule_w = jnp.asarray(RULE_WEIGHTS)
-    for _ in range(CENTRE_STEPS):
+    for k in range(CENTRE_STEPS):
         g = jnp.exp(-jnp.sum((pts - c) ** 2, axis=2) / (2 * s * s)) * mask[:, None]  # (P, 7)
         w = g * parea
         cw = jnp.einsum("fk,fkd->d", w, pts) / jnp.sum(w)
         nvec = (g @ rule_w) @ avec
-        nu = nvec / jnp.linalg.norm(nvec)
-        c = point + ((cw - point) @ nu) / (r @ nu) * r
-    t = _across(reference, r)
+        if k < CENTRE_STEPS - 1:
+            c = _centre_on_line(cw, nvec / jnp.linalg.norm(nvec), point, r)
+    return cw, nvec
+
+
+def _centre_on_line(cw, nu, point, r):
+    """Where the line point + t r meets the plane through cw with normal nu."""
+    return point + ((cw - point) @ nu) / (r @ nu) * r
+
+
+def window_head(cw, nvec, point, direction, reference):
+    """(12,) = c, e1, e2, nu of a patch from its window's last sums (:func:`window_sums`):
+    steps 4-5 of :func:`place_frame`."""
+    nu = nvec / jnp.linalg.norm(nvec)
+    c = _centre_on_line(cw, nu, point, direction)
+    t = _across(reference, direction)
     t = t - (t @ nu) * nu
     e1 = t / jnp.linalg.norm(t)
     e2 = jnp.cross(nu, e1)
     return jnp.concatenate([c, e1, e2, nu])
+
+
+def window_of_surface(near, win, point, direction, reference, radius):
+    """Steps 4-5 of :func:`place_frame` as a JAX function: (12,) = c, e1, e2, nu from
+    the corner positions of ``near`` and ``win`` (:func:`window_sums`), for the
+    embedder's derivatives of the frame with respect to the vertices."""
+    cw, nvec = window_sums(near, win, point, direction, radius)
+    return window_head(cw, nvec, point, direction, reference)
 
 
 def curvature_of_surface(fit, head, radius):
@@ -438,13 +457,28 @@ def window_jacobian(near, win, point, direction, reference, radius):
     """(head (12,), d head / d near, d head / d win) of :func:`window_of_surface`; near
     and win are (corners, mask, directions (P, 3, 3)) triples, and each derivative
     (12, P, 3) is taken along each corner's direction. Compiled once per support
-    size (:func:`padded_corners`), apart from the curvature fit's."""
+    size (:func:`padded_corners`), apart from the curvature fit's.
 
-    def f(tn, tw):
-        return window_of_surface((tn, near[1]), (tw, win[1]), point, direction, reference, radius)
+    The head depends on the corners through four numbers only: the window's last
+    mean position along its normal, cw . nu (the centre moves along the line), and
+    its vector area nvec (3: the normal). So the reverse pass over the window runs
+    for those 4 rows, not the head's 12 (a third of the cost; on the bunny 0.4 s a
+    patch), and the head's 12 x 4 derivative is the chain rule's other factor."""
 
-    head, pullback = jax.vjp(f, near[0], win[0])
-    jn, jw = jax.vmap(pullback)(jnp.eye(12))
+    def sums(tn, tw):
+        cw, nvec = window_sums((tn, near[1]), (tw, win[1]), point, direction, radius)
+        nu = jax.lax.stop_gradient(nvec / jnp.linalg.norm(nvec))
+        return jnp.concatenate([(cw @ nu)[None], nvec]), (cw, nu)
+
+    o, pullback, (cw, nu) = jax.vjp(sums, near[0], win[0], has_aux=True)
+    jn, jw = jax.vmap(pullback)(jnp.eye(4))
+
+    def head_of(o):
+        # cw moved along nu only: the head sees cw through (cw - point) . nu alone.
+        return window_head(cw + (o[0] - cw @ nu) * nu, o[1:4], point, direction, reference)
+
+    head, dh = head_of(o), jax.jacfwd(head_of)(o)  # (12,), (12, 4)
+    jn, jw = (jnp.einsum("to,opcd->tpcd", dh, j) for j in (jn, jw))
     return head, _along(jn, near[2]), _along(jw, win[2])
 
 

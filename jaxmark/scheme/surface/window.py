@@ -1,0 +1,157 @@
+"""The patch window of the layout (steps 3-4 of :mod:`jaxmark.scheme.surface.layout`)
+for many candidates at once.
+
+A window is a Gaussian-weighted integral over the surface around a point: its
+weighted mean position, its vector area, and from them the next centre on the
+candidate's line. At the layout's larger scales a window holds most of the mesh
+(the bunny's: 65k-69k of its 69k faces), so one window is a pass over every
+quadrature point of the mesh. One window at a time, that pass is bound by memory
+(the points' coordinates, 12 MB on the bunny, read several times per step: 10-15
+ms a window on the 2-core machine). Here the faces are sorted along a Morton
+curve and cut into chunks of ``CHUNK_FACES``, and one jitted pass evaluates a
+batch of windows against each chunk while it is in cache: small matrix products
+per chunk (the squared distances, then the weighted sums of position, area and
+normal; the area weight rides in the exponent), about 3.5 ms a window (both
+steps) in batches of 16. Chunks whose centroids all lie beyond every window's
+reach are skipped.
+
+The weights are the layout's exactly: exp(-|p - c|^2 / 2 s^2) times each rule
+point's area weight, over the faces whose centroid lies within the window's
+reach of the first centre (the ball :meth:`Surface.ball` gives). Only the order
+of summation differs from a window evaluated alone (round-off, 1e-16)."""
+
+from __future__ import annotations
+
+from functools import partial
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+CHUNK_FACES = 512
+"""Faces per chunk of the window table (3,584 rule points)."""
+WINDOW_BATCH = 16
+"""Windows per call: the layout evaluates candidates speculatively in batches this
+size (padded), so that one pass over the surface serves many windows."""
+FAR = 1e6
+"""The centroid of a padding face: beyond any window's reach."""
+
+
+def morton_order(points: np.ndarray) -> np.ndarray:
+    """The order of points (n, 3) along a Morton (Z-order) curve of their bounding
+    box at 2^10 cells an axis: nearby points end up in the same chunks."""
+    if len(points) == 0:
+        return np.zeros(0, dtype=np.int64)
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    cell = np.floor((points - lo) / np.maximum(hi - lo, 1e-300) * 1023.999).astype(np.uint64)
+    code = np.zeros(len(points), dtype=np.uint64)
+    for bit in range(10):
+        for axis in range(3):
+            code |= ((cell[:, axis] >> np.uint64(bit)) & np.uint64(1)) << np.uint64(3 * bit + axis)
+    return np.argsort(code, kind="stable")
+
+
+class WindowTable:
+    """The surface's rule points, sorted along a Morton curve and cut into chunks:
+    per chunk the points (P, 3) with a fourth coordinate 1, their squared norms and
+    log area weights (P,), the
+    faces' centroids (F, 3), their squared norms (F,) and unit normals (F, 3),
+    P = 7 F. One more chunk holds only padding (beyond every reach, zero area).
+
+    centroid (m, 3), points (m, 7, 3), point_area (m, 7), normal (m, 3): the
+    per-face data of :class:`~jaxmark.scheme.surface.layout.Surface`."""
+
+    def __init__(self, centroid, points, point_area, normal):
+        m = len(centroid)
+        order = morton_order(centroid)
+        self.n_chunks = max(1, -(-m // CHUNK_FACES))
+        starts = np.arange(0, max(m, 1), CHUNK_FACES)
+        real = centroid[order] if m else np.zeros((1, 3))
+        self.lo = np.minimum.reduceat(real, starts, axis=0)  # each chunk's centroid box
+        self.hi = np.maximum.reduceat(real, starts, axis=0)
+        self._device = _table(
+            jnp.asarray(order, dtype=jnp.int32), centroid, points, point_area, normal,
+            n_chunks=self.n_chunks,
+        )  # fmt: skip
+
+    def chunks(self, c0: np.ndarray, reach: np.ndarray):
+        """(indices (C,), count): the chunks whose centroids' box comes within reach
+        (B,) of any of the first centres c0 (B, 3), in ascending order, first; the
+        array has one entry per chunk (one compiled shape per mesh)."""
+        gap = np.maximum(np.maximum(self.lo[None] - c0[:, None], c0[:, None] - self.hi[None]), 0)
+        near = ((gap * gap).sum(axis=2) <= (reach[:, None] ** 2)).any(axis=0)
+        idx = np.flatnonzero(near)
+        out = np.full(self.n_chunks, self.n_chunks, dtype=np.int32)
+        out[: len(idx)] = idx
+        return out, len(idx)
+
+    def steps(self, c0, point, direction, s, reach, n_steps: int):
+        """The layout's centre steps for B windows (each row: first centre c0 (3,),
+        key point (3,), unit line direction (3,), width s, reach): per window and
+        step, (coherence |int w n dA| / (2 pi s^2), cosine of the line with the unit
+        mean normal nu, nu, the next centre), as numpy arrays (B, S), (B, S),
+        (B, S, 3), (B, S, 3). Rows are padded to ``WINDOW_BATCH`` (one compiled
+        shape per mesh)."""
+        c0 = np.asarray(c0, dtype=np.float64).reshape(-1, 3)
+        b = len(c0)
+        rows = max(WINDOW_BATCH, -(-b // WINDOW_BATCH) * WINDOW_BATCH)
+        args = [np.asarray(a, dtype=np.float64) for a in (c0, point, direction, s, reach)]
+        args = [np.concatenate([a, np.repeat(a[:1], rows - b, axis=0)]) for a in args]
+        idx, n = self.chunks(args[0][:b], args[4][:b])
+        out = _window_steps(*self._device, jnp.asarray(idx), n, *args, n_steps=n_steps)
+        return tuple(np.asarray(t)[:b] for t in out)
+
+
+@partial(jax.jit, static_argnames="n_chunks")
+def _table(order, centroid, points, point_area, normal, n_chunks):
+    """The chunked arrays of :class:`WindowTable` (on the device, in one pass)."""
+    pad = (n_chunks + 1) * CHUNK_FACES - order.shape[0]
+
+    def rows(a, fill=0.0):
+        a = a[order]
+        return jnp.pad(a, [(0, pad)] + [(0, 0)] * (a.ndim - 1), constant_values=fill)
+
+    cen = rows(centroid, FAR).reshape(n_chunks + 1, CHUNK_FACES, 3)
+    x = rows(points).reshape(n_chunks + 1, CHUNK_FACES * 7, 3)
+    area = rows(point_area).reshape(n_chunks + 1, CHUNK_FACES * 7)
+    log_area = jnp.where(area > 0, jnp.log(jnp.where(area > 0, area, 1.0)), -jnp.inf)
+    nrm = rows(normal).reshape(n_chunks + 1, CHUNK_FACES, 3)
+    x1 = jnp.concatenate([x, jnp.ones(x.shape[:2] + (1,))], axis=2)
+    return x1, jnp.sum(x * x, axis=2), log_area, cen, jnp.sum(cen * cen, axis=2), nrm
+
+
+@partial(jax.jit, static_argnames="n_steps")
+def _window_steps(x1, sq, log_area, cen, csq, nrm, idx, n, c0, point, r, s, reach, n_steps):
+    """See :meth:`WindowTable.steps` and :func:`_table` for the arrays; the first n of
+    idx are the chunks to visit (a loop of dynamic length: no padded chunk costs a
+    pass); rows (B, ...). A row's sum does
+    not depend on the other rows: a chunk beyond its reach adds exact zeros."""
+    inv = 1.0 / (2.0 * s * s)
+    mask_d = jnp.sum(c0 * c0, axis=1)[:, None]
+    reach2 = (reach * reach)[:, None]
+
+    def sums(c):
+        cc = jnp.sum(c * c, axis=1)[:, None]
+
+        def body(j, acc):
+            i = idx[j]
+            inside = csq[i][None] + mask_d - 2.0 * c0 @ cen[i].T <= reach2  # (B, F)
+            d2 = sq[i][None] + cc - 2.0 * c @ x1[i][:, :3].T  # (B, P)
+            g = jnp.exp(log_area[i][None] - d2 * inv[:, None])  # Gaussian x area weight
+            w = jnp.where(jnp.repeat(inside, 7, axis=1), g, 0.0)
+            per_face = w.reshape(w.shape[0], -1, 7).sum(axis=2)  # (B, F)
+            return acc + jnp.concatenate([w @ x1[i], per_face @ nrm[i]], axis=1)
+
+        return jax.lax.fori_loop(0, n, body, jnp.zeros((c.shape[0], 7)))
+
+    out = []
+    c = c0
+    for _ in range(n_steps):
+        f = sums(c)
+        mean, nvec = f[:, :3] / f[:, 3:4], f[:, 4:]  # sums of w (x, y, z, 1) and w n
+        norm = jnp.linalg.norm(nvec, axis=1)
+        nu = nvec / norm[:, None]
+        cos_a = jnp.sum(r * nu, axis=1)
+        c = point + (jnp.sum((mean - point) * nu, axis=1) / cos_a)[:, None] * r
+        out.append((norm / (2.0 * jnp.pi * s * s), cos_a, nu, c))
+    return tuple(jnp.stack(t, axis=1) for t in zip(*out, strict=True))
