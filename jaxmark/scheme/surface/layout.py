@@ -187,8 +187,8 @@ class Surface:
         """Every crossing of the line q + t r (r a unit vector) with the surface, as
         (face, t) pairs ordered by |t|."""
         d = self.centroid - q
-        off = d - np.outer(d @ r, r)
-        near = np.flatnonzero((off * off).sum(axis=1) <= self.reach2)
+        along = d @ r
+        near = np.flatnonzero(np.einsum("ij,ij->i", d, d) - along * along <= self.reach2)
         if len(near) == 0:
             return []
         t, hit = _crossings(self.vertices[self.faces[near]], q, r)
