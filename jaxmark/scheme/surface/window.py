@@ -56,7 +56,8 @@ class WindowTable:
     per chunk the points (P, 3) with a fourth coordinate 1, their squared norms and
     log area weights (P,), the
     faces' centroids (F, 3), their squared norms (F,) and unit normals (F, 3),
-    P = 7 F. One more chunk holds only padding (beyond every reach, zero area).
+    P = 7 F. The chunks after the last real one hold only padding (beyond every
+    reach, zero area).
 
     centroid (m, 3), points (m, 7, 3), point_area (m, 7), normal (m, 3): the
     per-face data of :class:`~jaxmark.scheme.surface.layout.Surface`."""
@@ -69,19 +70,26 @@ class WindowTable:
         real = centroid[order] if m else np.zeros((1, 3))
         self.lo = np.minimum.reduceat(real, starts, axis=0)  # each chunk's centroid box
         self.hi = np.maximum.reduceat(real, starts, axis=0)
-        self._device = _table(
-            jnp.asarray(order, dtype=jnp.int32), centroid, points, point_area, normal,
-            n_chunks=self.n_chunks,
-        )  # fmt: skip
+        # Chunks allocated: a bucketed count (padding after the last real chunk), so
+        # that meshes of many sizes share the compiled kernels.
+        self.n_alloc = chunk_bucket(self.n_chunks + 1)
+        total = self.n_alloc * CHUNK_FACES
+
+        def rows(a, fill=0.0):
+            out = np.full((total,) + a.shape[1:], fill)
+            out[:m] = a[order]
+            return out
+
+        self._device = _table(rows(centroid, FAR), rows(points), rows(point_area), rows(normal))
 
     def chunks(self, c0: np.ndarray, reach: np.ndarray):
         """(indices (C,), count): the chunks whose centroids' box comes within reach
         (B,) of any of the first centres c0 (B, 3), in ascending order, first; the
-        array has one entry per chunk (one compiled shape per mesh)."""
+        array has one entry per allocated chunk (the rest name a padding chunk)."""
         gap = np.maximum(np.maximum(self.lo[None] - c0[:, None], c0[:, None] - self.hi[None]), 0)
         near = ((gap * gap).sum(axis=2) <= (reach[:, None] ** 2)).any(axis=0)
         idx = np.flatnonzero(near)
-        out = np.full(self.n_chunks, self.n_chunks, dtype=np.int32)
+        out = np.full(self.n_alloc, self.n_chunks, dtype=np.int32)
         out[: len(idx)] = idx
         return out, len(idx)
 
@@ -91,7 +99,7 @@ class WindowTable:
         step, (coherence |int w n dA| / (2 pi s^2), cosine of the line with the unit
         mean normal nu, nu, the next centre), as numpy arrays (B, S), (B, S),
         (B, S, 3), (B, S, 3). Rows are padded to ``WINDOW_BATCH`` (one compiled
-        shape per mesh)."""
+        shape per chunk bucket)."""
         c0 = np.asarray(c0, dtype=np.float64).reshape(-1, 3)
         b = len(c0)
         rows = max(WINDOW_BATCH, -(-b // WINDOW_BATCH) * WINDOW_BATCH)
@@ -102,20 +110,28 @@ class WindowTable:
         return tuple(np.asarray(t)[:b] for t in out)
 
 
-@partial(jax.jit, static_argnames="n_chunks")
-def _table(order, centroid, points, point_area, normal, n_chunks):
-    """The chunked arrays of :class:`WindowTable` (on the device, in one pass)."""
-    pad = (n_chunks + 1) * CHUNK_FACES - order.shape[0]
+def chunk_bucket(n: int) -> int:
+    """The least of 2, 3, 4, 6, 8, 12, ... (2^k and 3 2^(k-1)) at least n: the table's
+    allocated chunks (under 50% padding, a few compiled shapes per octave of mesh size)."""
+    k = 2
+    while True:
+        if k >= n:
+            return k
+        if k * 3 // 2 >= n:
+            return k * 3 // 2
+        k *= 2
 
-    def rows(a, fill=0.0):
-        a = a[order]
-        return jnp.pad(a, [(0, pad)] + [(0, 0)] * (a.ndim - 1), constant_values=fill)
 
-    cen = rows(centroid, FAR).reshape(n_chunks + 1, CHUNK_FACES, 3)
-    x = rows(points).reshape(n_chunks + 1, CHUNK_FACES * 7, 3)
-    area = rows(point_area).reshape(n_chunks + 1, CHUNK_FACES * 7)
+@jax.jit
+def _table(centroid, points, point_area, normal):
+    """The chunked arrays of :class:`WindowTable` from its faces' data in Morton order,
+    padded to a whole number of chunks (on the device, in one pass)."""
+    n_chunks = centroid.shape[0] // CHUNK_FACES
+    cen = centroid.reshape(n_chunks, CHUNK_FACES, 3)
+    x = points.reshape(n_chunks, CHUNK_FACES * 7, 3)
+    area = point_area.reshape(n_chunks, CHUNK_FACES * 7)
     log_area = jnp.where(area > 0, jnp.log(jnp.where(area > 0, area, 1.0)), -jnp.inf)
-    nrm = rows(normal).reshape(n_chunks + 1, CHUNK_FACES, 3)
+    nrm = normal.reshape(n_chunks, CHUNK_FACES, 3)
     x1 = jnp.concatenate([x, jnp.ones(x.shape[:2] + (1,))], axis=2)
     return x1, jnp.sum(x * x, axis=2), log_area, cen, jnp.sum(cen * cen, axis=2), nrm
 
