@@ -114,6 +114,10 @@ def main() -> None:
         "--markdown-only", action="store_true", help="only rewrite the .md from the .json"
     )
     ap.add_argument("--notes", help="what the figures say: kept in the .json, shown in the .md")
+    ap.add_argument(
+        "--analysis", choices=("smoothed", "surface"),
+        help="pass --analysis to every embed and detect command (default: the CLI's)",
+    )  # fmt: skip
     args = ap.parse_args()
     out = Path(args.out)
     if args.markdown_only:
@@ -173,6 +177,10 @@ def main() -> None:
             "demo": [*jm, "demo"],
             "imports": None,
         }  # fmt: skip
+        if args.analysis:
+            for name, cmd in commands.items():
+                if cmd is not None and name != "demo":
+                    cmd += ["--analysis", args.analysis]
         if "detect-blob" in only and "embed-blob" not in only:
             only.insert(0, "embed-blob")  # detect-blob reads what embed-blob writes
         for name in (s for s in commands if s in only):
