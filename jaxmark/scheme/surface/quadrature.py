@@ -194,9 +194,12 @@ def face_jet(xs, tangents, frame, ubar, coef, trig_col, n_max, width):
             w, u, q, _, _ = _point(beta, y, jnp.concatenate([h, tail]), width)
             return w * rw, u, q
 
-        (w, u, q), lin = jax.linearize(scalars, xs, head)
-        dw_v, du_v, dq_v = jax.vmap(lambda t, f=lin: f(t, jnp.zeros(13)))(t_vert)  # (3, F, ..)
-        dw_f, du_f, dq_f = jax.vmap(lambda h, f=lin: f(jnp.zeros_like(xs), h))(jnp.eye(13))
+        # One linearization per argument: a joint one would carry the other's zero
+        # tangents through every operation (XLA cannot drop a product with zeros).
+        (w, u, q), lin_x = jax.linearize(lambda y, f=scalars: f(y, head), xs)
+        _, lin_h = jax.linearize(lambda h, f=scalars: f(xs, h), head)
+        dw_v, du_v, dq_v = jax.vmap(lin_x)(t_vert)  # (3, F, ..)
+        dw_f, du_f, dq_f = jax.vmap(lin_h)(jnp.eye(13))
         (pj, g), blin = jax.linearize(lambda qq: _basis(qq, radius, n_even, n_max), q)
         dpj, dg = jax.vmap(blin)(unit)  # (2, F, n_even), (2, F, 2 n_max + 1)
         # The basis at each point (F, r) and its derivatives along q (2, F, r).
