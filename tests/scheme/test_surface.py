@@ -145,7 +145,7 @@ def test_patch_frame_gradients(analysed):
     import jax.numpy as jnp
     from jax.test_util import check_grads
 
-    from jaxmark.scheme.surface.layout import (
+    from jaxmark.scheme.surface.frame_derivative import (
         curvature_of_surface,
         padded_corners,
         window_of_surface,
@@ -174,7 +174,7 @@ def test_placed_frames_are_the_jax_frame_function(analysed):
     faces the frame records, to rounding."""
     import jax.numpy as jnp
 
-    from jaxmark.scheme.surface.layout import frame_of_surface, padded_corners
+    from jaxmark.scheme.surface.frame_derivative import frame_of_surface, padded_corners
 
     an, _, a = analysed
     for q in a.patches:
@@ -453,7 +453,7 @@ def test_frame_derivative_holds_the_first_centre(analysed):
     vertex 0.6 edge lengths and stalled). The window's faces keep their derivative."""
     import jax.numpy as jnp
 
-    from jaxmark.scheme.surface.layout import frame_jacobian, padded_corners
+    from jaxmark.scheme.surface.frame_derivative import frame_jacobian, padded_corners
 
     an, _, a = analysed
     dirs = an.step_directions(a)
@@ -479,12 +479,14 @@ def test_window_jacobian_through_four_sums_is_the_full_jacobian(analysed):
     import jax
     import jax.numpy as jnp
 
-    from jaxmark.scheme.surface.layout import (
-        _along,
+    from jaxmark.scheme.surface.frame_derivative import (
         padded_corners,
         window_jacobian,
         window_of_surface,
     )
+
+    def along(jac, dirs):  # each corner's derivative along its direction
+        return np.einsum("tpcd,pcd->tpc", np.asarray(jac), np.asarray(dirs))
 
     an, _, a = analysed
     dirs = an.step_directions(a)
@@ -501,10 +503,10 @@ def test_window_jacobian_through_four_sums_is_the_full_jacobian(analysed):
         full_n, full_w = jax.jacrev(f, argnums=(0, 1))(trip[0][0], trip[1][0])
         np.testing.assert_allclose(np.asarray(head), np.asarray(f(trip[0][0], trip[1][0])),
                                    rtol=0, atol=1e-14)  # fmt: skip
-        want = np.asarray(_along(full_w, trip[1][2]))
+        want = along(full_w, trip[1][2])
         np.testing.assert_allclose(np.asarray(jw), want, rtol=0, atol=1e-10 * np.abs(want).max())
         assert np.abs(want).max() > 1e-3
-        np.testing.assert_allclose(np.asarray(jn), np.asarray(_along(full_n, trip[0][2])),
+        np.testing.assert_allclose(np.asarray(jn), along(full_n, trip[0][2]),
                                    rtol=0, atol=1e-12)  # fmt: skip
 
 

@@ -40,15 +40,14 @@ from jaxmark.scheme.keys import full_layout
 from jaxmark.scheme.params import Params
 from jaxmark.scheme.sampling import FramedMap, analysed_indices
 from jaxmark.scheme.surface.charts import patch_faces
+from jaxmark.scheme.surface.frame_derivative import frame_jacobian, padded_corners
 from jaxmark.scheme.surface.layout import (
     PatchFrame,
     Surface,
     draw_candidates,
     face_adjacency,
-    frame_jacobian,
     line_directions,
     line_start,
-    padded_corners,
     place_frame,
     segment_distance,
 )
@@ -344,7 +343,7 @@ class SurfaceAnalyzer:
     def _patch_map(self, y, dirs, q: Patch) -> FramedMap:
         """The derivative of a patch's coefficients with respect to the vertices' u,
         through the quadrature (the frame held) and through the patch frame, which
-        follows the surface (:func:`~jaxmark.scheme.surface.layout.frame_of_surface`)."""
+        follows the surface (:func:`~jaxmark.scheme.surface.frame_derivative.frame_of_surface`)."""
         p, f = self.params, self.faces
         direct, g = patch_derivatives(y, f, q.faces, dirs, q.frame, p.n_high, p.taper)
         sets = [padded_corners(y, f, idx) for idx in q.frame.support]

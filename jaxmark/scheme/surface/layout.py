@@ -51,7 +51,6 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
@@ -71,8 +70,9 @@ the one face the key line meets, and each step shrinks that face's weight. In th
 embedder's derivative map that face's corners were a lever far cheaper than the
 window's integral (a vertex's area against the window's): on one bunny key (Table
 I trial 1) the minimum-norm step moved one vertex 0.6 edge lengths and the loop
-stalled at D_L 0.80-0.85 for 12 iterations. :func:`frame_of_surface` now holds
-the first centre fixed in the derivative (the analysis is unchanged): that key
+stalled at D_L 0.80-0.85 for 12 iterations.
+:func:`~jaxmark.scheme.surface.frame_derivative.frame_of_surface` now holds the first
+centre fixed in the derivative (the analysis is unchanged): that key
 converges in 4 iterations, the fandisk keys 0-1 in 3 (were 2), the bunny key 0 in
 2. 4 steps had fixed that key too, but left the fandisk and the bunny key 0 at 12
 iterations (D_L 0.93, 0.97)."""
@@ -222,7 +222,7 @@ class Surface:
         w = np.maximum(1.0 - (d * d).sum(axis=1) / radius**2, 0.0) ** 2
         w = w * self.point_area[idx].ravel()
         t2 = (d @ e1) ** 2 + (d @ e2) ** 2
-        return float(_paraboloid(w, t2, d @ nu)), idx
+        return float(paraboloid_curvature(w, t2, d @ nu)), idx
 
 
 def window_reach(radius):
@@ -256,7 +256,7 @@ def _crossings(tri, q, r):
     return t, ok & (bu >= 0) & (bv >= 0) & (bu + bv <= 1)
 
 
-def _paraboloid(w, t2, h):
+def paraboloid_curvature(w, t2, h):
     """k of the weighted least-squares fit h = a - k t2 / 2 (a constant: the centre
     lies off the surface); works on numpy and JAX arrays."""
     sw, st, stt = w.sum(), w @ t2, w @ (t2 * t2)
@@ -286,7 +286,7 @@ def line_start(point, direction, reference, radius: float, hits):
     (:meth:`Surface.line_hits`)."""
     if not np.linalg.norm(direction) > 0.5:
         return "key point at the centre"
-    if np.linalg.norm(_across(reference, direction, normalize=False)) < MIN_REFERENCE:
+    if np.linalg.norm(across_line(reference, direction, normalize=False)) < MIN_REFERENCE:
         return "reference"
     if len(hits) == 0:
         return "no surface along the line"
@@ -341,7 +341,7 @@ def place_frame(
     if hit is None:
         return "no surface along the normal"
     face, _ = hit
-    t = _across(reference, r)
+    t = across_line(reference, r)
     t = t - (t @ nu) * nu
     e1 = t / np.linalg.norm(t)
     e2 = np.cross(nu, e1)
@@ -350,192 +350,10 @@ def place_frame(
     return PatchFrame(c_next, e1, e2, nu, k, float(radius), face, coh, (near, win, fit))
 
 
-def _across(reference, r, normalize=True):
+def across_line(reference, r, normalize=True):
     """The key's reference direction made perpendicular to the line direction r
     (unit, when ``normalize``): the patch normal lies within acos(MIN_INCIDENCE) of
     +-r, so the reference's projection on the tangent plane is at least
     MIN_INCIDENCE long and the zero angle is never ill-defined (numpy or JAX)."""
     t = reference - (reference @ r) * r
     return t / (t @ t) ** 0.5 if normalize else t
-
-
-def _faces_data(tri):
-    """Rule points (P, 7, 3), their area weights (P, 7) and half the face cross
-    product (P, 3) of faces with corners tri (P, 3, 3) (JAX)."""
-    cross = jnp.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    area = 0.5 * jnp.sqrt(jnp.sum(cross * cross, axis=1) + 1e-300)
-    return (
-        jnp.einsum("kj,fjd->fkd", RULE_POINTS, tri),
-        area[:, None] * RULE_WEIGHTS[None, :],
-        0.5 * cross,
-    )
-
-
-def window_sums(near, win, point, direction, radius):
-    """(cw (3,), nvec (3,)): the weighted mean position and vector area of the last
-    of the window's ``CENTRE_STEPS`` steps (step 4 of :func:`place_frame`) as a JAX
-    function of the corner positions of ``near`` (the face the key's line meets
-    first) and ``win`` (the window's faces), each a (corners (P, 3, 3), mask (P,))
-    pair (padding rows masked out). The same arithmetic as :func:`place_frame`."""
-    s = WINDOW * radius
-    r = direction
-    (tri, _) = near
-    n0 = jnp.cross(tri[0, 1] - tri[0, 0], tri[0, 2] - tri[0, 0])
-    # The first centre lies on the plane of the one face the key line meets; the
-    # fixed-point steps shrink its weight, but in the derivative that face's
-    # corners would be a lever far cheaper than the window's integral (one
-    # vertex's area against the window's): the step leaves it out (CENTRE_STEPS).
-    c = jax.lax.stop_gradient(point + ((tri[0, 0] - point) @ n0) / (r @ n0) * r)
-    (tri, mask) = win
-    pts, parea, avec = _faces_data(tri)
-    rule_w = jnp.asarray(RULE_WEIGHTS)
-    for k in range(CENTRE_STEPS):
-        g = jnp.exp(-jnp.sum((pts - c) ** 2, axis=2) / (2 * s * s)) * mask[:, None]  # (P, 7)
-        w = g * parea
-        cw = jnp.einsum("fk,fkd->d", w, pts) / jnp.sum(w)
-        nvec = (g @ rule_w) @ avec
-        if k < CENTRE_STEPS - 1:
-            c = _centre_on_line(cw, nvec / jnp.linalg.norm(nvec), point, r)
-    return cw, nvec
-
-
-def _centre_on_line(cw, nu, point, r):
-    """Where the line point + t r meets the plane through cw with normal nu."""
-    return point + ((cw - point) @ nu) / (r @ nu) * r
-
-
-def window_head(cw, nvec, point, direction, reference):
-    """(12,) = c, e1, e2, nu of a patch from its window's last sums (:func:`window_sums`):
-    steps 4-5 of :func:`place_frame`."""
-    nu = nvec / jnp.linalg.norm(nvec)
-    c = _centre_on_line(cw, nu, point, direction)
-    t = _across(reference, direction)
-    t = t - (t @ nu) * nu
-    e1 = t / jnp.linalg.norm(t)
-    e2 = jnp.cross(nu, e1)
-    return jnp.concatenate([c, e1, e2, nu])
-
-
-def window_of_surface(near, win, point, direction, reference, radius):
-    """Steps 4-5 of :func:`place_frame` as a JAX function: (12,) = c, e1, e2, nu from
-    the corner positions of ``near`` and ``win`` (:func:`window_sums`), for the
-    embedder's derivatives of the frame with respect to the vertices."""
-    cw, nvec = window_sums(near, win, point, direction, radius)
-    return window_head(cw, nvec, point, direction, reference)
-
-
-def curvature_of_surface(fit, head, radius):
-    """Step 6 of :func:`place_frame` as a JAX function: the curvature k of the faces
-    ``fit`` (corners, mask) around the frame ``head`` = c, e1, e2, nu (12,)."""
-    c, e1, e2, nu = head[0:3], head[3:6], head[6:9], head[9:12]
-    (tri, mask) = fit
-    pts, parea, _ = _faces_data(tri)
-    d = (pts - c).reshape(-1, 3)
-    reach = CURVATURE_REACH * radius
-    w = jnp.maximum(1.0 - jnp.sum(d * d, axis=1) / reach**2, 0.0) ** 2
-    w = w * (parea * mask[:, None]).ravel()
-    t2 = (d @ e1) ** 2 + (d @ e2) ** 2
-    return _paraboloid(w, t2, d @ nu)
-
-
-def frame_of_surface(near, win, fit, point, direction, reference, radius):
-    """The patch frame (13,) = c, e1, e2, nu, k as a JAX function of the corner
-    positions of the faces each step of :func:`place_frame` used
-    (:func:`window_of_surface`, then :func:`curvature_of_surface` on ``fit``)."""
-    head = window_of_surface(near, win, point, direction, reference, radius)
-    return jnp.concatenate([head, curvature_of_surface(fit, head, radius)[None]])
-
-
-def _along(jac, dirs):
-    """(rows, P, 3): a Jacobian (rows, P, 3, 3) with respect to face corners taken
-    along each corner's direction dirs (P, 3, 3)."""
-    return jnp.einsum("tpcd,pcd->tpc", jac, dirs)
-
-
-@jax.jit
-def window_jacobian(near, win, point, direction, reference, radius):
-    """(head (12,), d head / d near, d head / d win) of :func:`window_of_surface`; near
-    and win are (corners, mask, directions (P, 3, 3)) triples, and each derivative
-    (12, P, 3) is taken along each corner's direction. Compiled once per support
-    size (:func:`padded_corners`), apart from the curvature fit's.
-
-    The head depends on the corners through four numbers only: the window's last
-    mean position along its normal, cw . nu (the centre moves along the line), and
-    its vector area nvec (3: the normal). So the reverse pass over the window runs
-    for those 4 rows, not the head's 12 (a third of the cost; on the bunny 0.4 s a
-    patch), and the head's 12 x 4 derivative is the chain rule's other factor."""
-
-    def sums(tn, tw):
-        cw, nvec = window_sums((tn, near[1]), (tw, win[1]), point, direction, radius)
-        nu = jax.lax.stop_gradient(nvec / jnp.linalg.norm(nvec))
-        return jnp.concatenate([(cw @ nu)[None], nvec]), (cw, nu)
-
-    o, pullback, (cw, nu) = jax.vjp(sums, near[0], win[0], has_aux=True)
-    jn, jw = jax.vmap(pullback)(jnp.eye(4))
-
-    def head_of(o):
-        # cw moved along nu only: the head sees cw through (cw - point) . nu alone.
-        return window_head(cw + (o[0] - cw @ nu) * nu, o[1:4], point, direction, reference)
-
-    head, dh = head_of(o), jax.jacfwd(head_of)(o)  # (12,), (12, 4)
-    jn, jw = (jnp.einsum("to,opcd->tpcd", dh, j) for j in (jn, jw))
-    return head, _along(jn, near[2]), _along(jw, win[2])
-
-
-@jax.jit
-def curvature_jacobian(fit, head, radius):
-    """(d k / d head (12,), d k / d fit (P, 3)) of :func:`curvature_of_surface`, fit a
-    (corners, mask, directions) triple, the derivative taken along each corner's
-    direction."""
-
-    def f(tf, h):
-        return curvature_of_surface((tf, fit[1]), h, radius)
-
-    jf, jh = jax.grad(f, argnums=(0, 1))(fit[0], head)
-    return jh, jnp.einsum("pcd,pcd->pc", jf, fit[2])
-
-
-def frame_jacobian(near, win, fit, point, direction, reference, radius):
-    """d frame / d corners of :func:`frame_of_surface`, each (13, P, 3) taken along the
-    corners' directions: near, win and fit are (corners, mask, directions) triples.
-    The window and the curvature fit are differentiated apart and joined by the chain
-    rule through the frame's head (few compiled shapes: one per support size)."""
-    head, jn, jw = window_jacobian(near, win, point, direction, reference, radius)
-    dk_head, jf = curvature_jacobian(fit, head, radius)
-    rows = [
-        jnp.concatenate([jn, jnp.einsum("t,tpc->pc", dk_head, jn)[None]]),
-        jnp.concatenate([jw, jnp.einsum("t,tpc->pc", dk_head, jw)[None]]),
-        jnp.concatenate([jnp.zeros((12,) + jf.shape), jf[None]]),
-    ]
-    return tuple(rows)
-
-
-SUPPORT_BUCKET = 1024
-
-
-def support_size(n: int) -> int:
-    """The padded length of a support of n faces: the least of ``SUPPORT_BUCKET`` x
-    1, 1.5, 2, 3, 4, 6, ... at least n (padding under 50%, and few distinct compiled
-    shapes: a patch's window can hold most of the mesh)."""
-    m = SUPPORT_BUCKET
-    while m < n:
-        m = m * 3 // 2 if m % 3 else m * 4 // 3  # 1024 2^i -> 1536 2^i -> 1024 2^(i+1)
-    return m
-
-
-def padded_support(idx):
-    """(face ids (P,), mask (P,)) of faces ``idx`` padded to :func:`support_size` rows
-    with masked copies of the first face."""
-    n = support_size(max(1, len(idx)))
-    full = np.full(n, idx[0] if len(idx) else 0, dtype=np.int64)
-    full[: len(idx)] = idx
-    mask = np.zeros(n)
-    mask[: len(idx)] = 1.0
-    return full, mask
-
-
-def padded_corners(y, faces, idx):
-    """(corners (P, 3, 3), mask (P,), face ids (P,)) of faces ``idx``
-    (:func:`padded_support`)."""
-    full, mask = padded_support(idx)
-    return y[faces[full]], mask, full
