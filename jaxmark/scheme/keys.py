@@ -32,6 +32,7 @@ the stream names only.
 from __future__ import annotations
 
 import hashlib
+from functools import partial
 from typing import NamedTuple
 
 import jax
@@ -185,8 +186,13 @@ def key_streams(key) -> KeyStreams:
     ``key`` is a typed JAX key of shape (), a raw uint32[2] key (``jax.random.PRNGKey``)
     or a secret, which is passed through :func:`derive_key` first.
     """
-    key = as_key(key)
-    return KeyStreams(*(jax.random.fold_in(key, i) for i in range(len(STREAM_NAMES))))
+    return KeyStreams(*_fold_streams(as_key(key)))
+
+
+@jax.jit
+def _fold_streams(key):
+    """The streams of :func:`key_streams`, one compiled kernel."""
+    return tuple(jax.random.fold_in(key, i) for i in range(len(STREAM_NAMES)))
 
 
 def watermark_sequence(streams: KeyStreams, n_patches: int, n_max: int) -> jax.Array:
@@ -200,8 +206,13 @@ def watermark_sequence(streams: KeyStreams, n_patches: int, n_max: int) -> jax.A
         raise TypeError("streams must be a KeyStreams (see key_streams)")
     if isinstance(n_patches, bool) or not isinstance(n_patches, (int, np.integer)) or n_patches < 1:
         raise ValueError(f"n_patches must be a positive int, got {n_patches!r}")
-    n_coef = n_coefficients(n_max)
+    return _sequence(streams.watermark, jax.device_put(watermark_mask(n_max)), int(n_patches))
+
+
+@partial(jax.jit, static_argnums=2)
+def _sequence(key, mask, n_patches):
+    """The draw and the mask of :func:`watermark_sequence`, one compiled kernel."""
     w = jax.random.uniform(
-        streams.watermark, (int(n_patches), n_coef), dtype=jnp.float64, minval=-1.0, maxval=1.0
+        key, (n_patches, mask.shape[0]), dtype=jnp.float64, minval=-1.0, maxval=1.0
     )
-    return jnp.where(jax.device_put(watermark_mask(n_max)), w, 0.0)
+    return jnp.where(mask, w, 0.0)

@@ -14,6 +14,7 @@ lighter than the Gaussian of Appendix C (:mod:`.gaussian`).
 from __future__ import annotations
 
 import math
+from functools import partial
 from typing import NamedTuple
 
 import jax
@@ -356,19 +357,19 @@ def threshold_for_pfa_saddlepoint(pfa_or_log10, a, mask, c, *, log10=None):
     0 for Pfa >= 1, 1.0 where the target lies beyond the largest float below 1
     (only D = 1 itself passes; its Pfa is 0), nan if no entry is used.
     """
-    x = _f64(pfa_or_log10)
+    return _threshold_saddlepoint(_f64(pfa_or_log10), a, mask, c, log10)
+
+
+@partial(jax.jit, static_argnums=4)
+def _threshold_saddlepoint(x, a, mask, c, log10):
+    """:func:`threshold_for_pfa_saddlepoint`, the reading of x included (one compiled
+    kernel: each eager operation is a kernel of its own to trace and load)."""
     if log10 is None:
         target = jnp.where(x > 0, jnp.log(jnp.where(x > 0, x, 1.0)), x * LN10)
     elif log10:
         target = x * LN10
     else:
         target = jnp.log(x)
-    return _threshold_saddlepoint(target, a, mask, c)
-
-
-@jax.jit
-def _threshold_saddlepoint(target, a, mask, c):
-    """:func:`threshold_for_pfa_saddlepoint` for a target ln Pfa."""
     mod = _sp_model(a, mask, c)
     n = jnp.maximum(mod.n_used, 1.0)
     lo = jnp.full(target.shape, -jnp.arcsinh(3.0 * n * _SP_TMAX))

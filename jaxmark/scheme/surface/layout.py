@@ -48,6 +48,7 @@ analysis leaves the tilt pair (n = 1, m = +-1) out (see
 
 from __future__ import annotations
 
+from functools import partial
 from typing import NamedTuple
 
 import jax
@@ -90,14 +91,28 @@ class Candidates(NamedTuple):
 
 def draw_candidates(streams, n: int, radius_min: float, radius_max: float) -> Candidates:
     """Draw ``n`` candidates from the key's centre, radius and reference streams."""
-    kd, kr = jax.random.split(streams.centres)
-    d = np.array(jax.random.normal(kd, (n, 3)))
+    d, u, r, ref = (
+        np.array(t)
+        for t in _draws(streams.centres, streams.radii, streams.reference, n,
+                        float(radius_min), float(radius_max))
+    )  # fmt: skip
     d /= np.linalg.norm(d, axis=1, keepdims=True)
-    rad = np.asarray(jax.random.uniform(kr, (n,))) ** (1.0 / 3.0) * SEED_RADIUS
-    r = np.asarray(jax.random.uniform(streams.radii, (n,), minval=radius_min, maxval=radius_max))
-    ref = np.array(jax.random.normal(streams.reference, (n, 3)))
+    rad = u ** (1.0 / 3.0) * SEED_RADIUS
     ref /= np.linalg.norm(ref, axis=1, keepdims=True)
     return Candidates(points=d * rad[:, None], radii=r, references=ref)
+
+
+@partial(jax.jit, static_argnums=3)
+def _draws(centres, radii, reference, n, radius_min, radius_max):
+    """The random draws of :func:`draw_candidates`, in one compiled kernel (each eager
+    draw was a kernel of its own to trace and load in every new process)."""
+    kd, kr = jax.random.split(centres)
+    return (
+        jax.random.normal(kd, (n, 3)),
+        jax.random.uniform(kr, (n,)),
+        jax.random.uniform(radii, (n,), minval=radius_min, maxval=radius_max),
+        jax.random.normal(reference, (n, 3)),
+    )
 
 
 def line_directions(points: np.ndarray, covariance: np.ndarray) -> np.ndarray:
