@@ -164,17 +164,23 @@ class Surface:
         self.normal = np.divide(
             cross, dbl[:, None], out=np.zeros_like(cross), where=dbl[:, None] > 0
         )
-        self.centroid = tri.mean(axis=1)
-        self.points = np.einsum("kj,fjd->fkd", RULE_POINTS, tri)  # (m, 7, 3)
+        self.centroid = (tri[:, 0] + tri[:, 1] + tri[:, 2]) / 3.0
+        # (m, 7, 3) as one matrix product (einsum took 24 ms of the bunny's 66).
+        m = len(faces)
+        self.points = (
+            (tri.transpose(0, 2, 1).reshape(-1, 3) @ RULE_POINTS.T)
+            .reshape(m, 3, 7)
+            .transpose(0, 2, 1)
+            .copy()
+        )
         self.point_area = self.area[:, None] * RULE_WEIGHTS[None, :]  # (m, 7)
         self.tree = cKDTree(self.centroid)
         self.total_area = float(self.area.sum())
         self.adjacency = face_adjacency(faces, len(vertices)) if adjacency is None else adjacency
         # A face can meet a line only if its centroid lies within its farthest
         # corner's distance of it.
-        self.reach2 = (
-            float(((tri - self.centroid[:, None]) ** 2).sum(axis=2).max()) if len(faces) else 0.0
-        )
+        d = tri - self.centroid[:, None]
+        self.reach2 = float(np.einsum("fcd,fcd->fc", d, d).max()) if len(faces) else 0.0
         self._windows = None
 
     def ball(self, c: np.ndarray, reach: float) -> np.ndarray:
@@ -234,7 +240,7 @@ class Surface:
         c, the faces used)."""
         idx = np.asarray(self.tree.query_ball_point(c, radius), dtype=np.int64)
         d = (self.points[idx] - c).reshape(-1, 3)
-        w = np.maximum(1.0 - (d * d).sum(axis=1) / radius**2, 0.0) ** 2
+        w = np.maximum(1.0 - np.einsum("ij,ij->i", d, d) / radius**2, 0.0) ** 2
         w = w * self.point_area[idx].ravel()
         t2 = (d @ e1) ** 2 + (d @ e2) ** 2
         return float(paraboloid_curvature(w, t2, d @ nu)), idx
