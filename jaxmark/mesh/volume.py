@@ -127,14 +127,15 @@ def framed_volume(vertices: np.ndarray, faces: np.ndarray, loops=None, labels=No
     return Frame(centroid=centroid, rotation=axes, scale=scale), 0.5 * (cov_n + cov_n.T)
 
 
-def closing_structure(n_vertices: int, faces: np.ndarray):
+def closing_structure(n_vertices: int, faces: np.ndarray, loops=None):
     """What :func:`volume_moments_jax` needs to close and orient a surface: the faces
     (m, 3) with each component's orientation made outward (rows reversed where its
     signed volume is negative), and per boundary edge (its two vertices in cap
     order, its loop). Depends on the connectivity and, for the orientation, on the
-    current positions (taken from ``closed_triangles``'s rule)."""
+    current positions (taken from ``closed_triangles``'s rule). ``loops``: the faces'
+    boundary loops, when the caller has them."""
     f = np.asarray(faces, dtype=np.int64)
-    loops = boundary_loops(f)
+    loops = boundary_loops(f) if loops is None else loops
     a = np.concatenate([np.roll(lp, -1) for lp in loops]) if loops else np.zeros(0, np.int64)
     b = np.concatenate(loops) if loops else np.zeros(0, np.int64)
     lid = np.concatenate([np.full(len(lp), k) for k, lp in enumerate(loops)]) if loops else a
@@ -175,7 +176,7 @@ def volume_moments_jacobian(y, structure, flip) -> np.ndarray:
     """(10, n, 3): the derivative of :func:`volume_moments_jax` with respect to the
     positions y (n, 3), compiled once per connectivity (reverse mode, 10 rows)."""
     f, a, b, lid, n_loops = structure
-    return np.asarray(_moments_jacobian(y, f, a, b, lid, flip, n_loops))
+    return np.asarray(_moments_jacobian_fn()(y, f, a, b, lid, flip, n_loops))
 
 
 @functools.cache
@@ -190,16 +191,13 @@ def _moments_jacobian_fn():
     return jax.jit(jac, static_argnums=6)
 
 
-def _moments_jacobian(y, f, a, b, lid, flip, n_loops):
-    return _moments_jacobian_fn()(y, f, a, b, lid, flip, n_loops)
-
-
-def triangle_flips(vertices, structure) -> np.ndarray:
+def triangle_flips(vertices, structure, labels=None) -> np.ndarray:
     """+1 / -1 per triangle of :func:`volume_moments_jax` (faces, then caps): the sign
-    that makes each component's closed volume positive (as in ``closed_triangles``)."""
+    that makes each component's closed volume positive (as in ``closed_triangles``).
+    ``labels``: the vertices' connected components, when the caller has them."""
     f, a, b, lid, n_loops = structure
     v = np.asarray(vertices, dtype=np.float64)
-    labels = connected_components(len(v), f)
+    labels = connected_components(len(v), f) if labels is None else labels
     comp = np.concatenate([labels[f[:, 0]], labels[b]]) if n_loops else labels[f[:, 0]]
     tri = closed_triangles_unoriented(v, structure)
     o = tri.reshape(-1, 3).mean(axis=0)

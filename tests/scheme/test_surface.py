@@ -638,3 +638,24 @@ def test_window_coherence_is_the_vector_area_that_roughness_leaves():
     (v1, f1), (v2, f2) = _grid_surface(), _grid_surface(z=0.01, flip=True)
     two, _ = coherence(np.concatenate([v1, v2]), np.concatenate([f1, f2 + len(v1)]))
     assert two < 0.05
+
+
+def test_padded_count_is_two_shapes_per_doubling():
+    """The one padding rule of the window table and the frame derivative's supports."""
+    from jaxmark.scheme.surface.frame_derivative import support_size
+    from jaxmark.scheme.surface.window import padded_count
+
+    assert [padded_count(n, 2) for n in (1, 2, 3, 4, 5, 7, 9, 13, 137)] == [
+        2,
+        2,
+        3,
+        4,
+        6,
+        8,
+        12,
+        16,
+        192,
+    ]
+    assert [support_size(n) for n in (1, 1024, 1025, 1537, 2049, 69451)] == [
+        1024, 1024, 1536, 2048, 3072, 98304,
+    ]  # fmt: skip

@@ -132,8 +132,8 @@ class SurfaceAnalyzer:
         dn, dm = degrees_orders(params.n_high)
         self.keep = ~((dn[rows] == 1) & (np.abs(dm[rows]) == 1))
         self.rows = rows[self.keep]
-        self.closing = closing_structure(len(self.vertices), self.faces)
         self.loops = loops = boundary_loops(self.faces)
+        self.closing = closing_structure(len(self.vertices), self.faces, loops)
         self.labels = connected_components(len(self.vertices), self.faces)
         self.face_adjacency = face_adjacency(self.faces, len(self.vertices))
         self.boundary_edges = (
@@ -152,7 +152,7 @@ class SurfaceAnalyzer:
     def frame_constraints(self, a: SurfaceAnalysis) -> np.ndarray:
         """(10, n): the derivatives of the enclosed volume's moments (the frame's
         data) with respect to the vertices' u; the embedder's step keeps them."""
-        flip = triangle_flips(a.normalized, self.closing)
+        flip = triangle_flips(a.normalized, self.closing, self.labels)
         jac = volume_moments_jacobian(a.normalized, self.closing, flip)
         return np.einsum("qnd,nd->qn", jac, self.step_directions(a))
 

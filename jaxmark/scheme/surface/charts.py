@@ -106,7 +106,8 @@ def patch_faces(surface, frame, fold_ratio: float):
     v, f = surface.vertices, surface.faces
     xy = chart_xy(v, frame.centre, frame.e1, frame.e2, frame.normal, frame.curvature)
     l = np.hypot(xy[:, 0], xy[:, 1])
-    nearest = np.minimum(np.minimum(l[f[:, 0]], l[f[:, 1]]), l[f[:, 2]])  # 7x min(axis=1)'s speed
+    # Three minima, not l[f].min(axis=1): that took 3.8 of the 7.6 ms of a bunny call.
+    nearest = np.minimum(np.minimum(l[f[:, 0]], l[f[:, 1]]), l[f[:, 2]])
     cand = np.flatnonzero(nearest < frame.radius)
     where = np.searchsorted(cand, frame.face)
     if where >= len(cand) or cand[where] != frame.face:

@@ -23,6 +23,7 @@ from jaxmark.scheme.surface.layout import (
     across_line,
     paraboloid_curvature,
 )
+from jaxmark.scheme.surface.window import padded_count
 
 
 def _faces_data(tri):
@@ -183,10 +184,7 @@ def support_size(n: int) -> int:
     """The padded length of a support of n faces: the least of ``SUPPORT_BUCKET`` x
     1, 1.5, 2, 3, 4, 6, ... at least n (padding under 50%, and few distinct compiled
     shapes: a patch's window can hold most of the mesh)."""
-    m = SUPPORT_BUCKET
-    while m < n:
-        m = m * 3 // 2 if m % 3 else m * 4 // 3  # 1024 2^i -> 1536 2^i -> 1024 2^(i+1)
-    return m
+    return padded_count(n, SUPPORT_BUCKET)
 
 
 def padded_support(idx):

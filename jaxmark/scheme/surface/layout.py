@@ -248,7 +248,7 @@ class Surface:
 
 def window_reach(radius):
     """How far from the first centre a window's faces reach: 4 s + L_M (s = ``WINDOW``
-    L_M; the centre steps move the window by less than L_M)."""
+    L_M; the L_M leaves room for the centre steps' moves along the line)."""
     return 4.0 * WINDOW * radius + radius
 
 

@@ -4,21 +4,23 @@ for many candidates at once.
 A window is a Gaussian-weighted integral over the surface around a point: its
 weighted mean position, its vector area, and from them the next centre on the
 candidate's line. At the layout's larger scales a window holds most of the mesh
-(the bunny's: 65k-69k of its 69k faces), so one window is a pass over every
+(the bunny's: 53k-69k of its 69k faces), so one window is a pass over every
 quadrature point of the mesh. One window at a time, that pass is bound by memory
 (the points' coordinates, 12 MB on the bunny, read several times per step: 10-15
 ms a window on the 2-core machine). Here the faces are sorted along a Morton
 curve and cut into chunks of ``CHUNK_FACES``, and one jitted pass evaluates a
 batch of windows against each chunk while it is in cache: small matrix products
 per chunk (the squared distances, then the weighted sums of position, area and
-normal; the area weight rides in the exponent), about 3.5 ms a window (both
-steps) in batches of 16. Chunks whose centroids all lie beyond every window's
+normal; the area weight rides in the exponent), 3-6 ms a window (both steps)
+in batches of 16. Chunks whose centroids all lie beyond every window's
 reach are skipped.
 
 The weights are the layout's exactly: exp(-|p - c|^2 / 2 s^2) times each rule
 point's area weight, over the faces whose centroid lies within the window's
-reach of the first centre (the ball :meth:`Surface.ball` gives). Only the order
-of summation differs from a window evaluated alone (round-off, 1e-16)."""
+reach of the first centre (the ball :meth:`Surface.ball` gives). The squared
+distances are expanded (|p|^2 + |c|^2 - 2 p . c, for the matrix products) and the
+sums run in another order, so the steps agree with the direct sums to rounding
+(1e-12 in ``tests/scheme/test_surface.py``), not to the bit."""
 
 from __future__ import annotations
 
@@ -72,7 +74,7 @@ class WindowTable:
         self.hi = np.maximum.reduceat(real, starts, axis=0)
         # Chunks allocated: a bucketed count (padding after the last real chunk), so
         # that meshes of many sizes share the compiled kernels.
-        self.n_alloc = chunk_bucket(self.n_chunks + 1)
+        self.n_alloc = padded_count(self.n_chunks + 1, 2)
         total = self.n_alloc * CHUNK_FACES
 
         def rows(a, fill=0.0):
@@ -110,16 +112,14 @@ class WindowTable:
         return tuple(np.asarray(t)[:b] for t in out)
 
 
-def chunk_bucket(n: int) -> int:
-    """The least of 2, 3, 4, 6, 8, 12, ... (2^k and 3 2^(k-1)) at least n: the table's
-    allocated chunks (under 50% padding, a few compiled shapes per octave of mesh size)."""
-    k = 2
-    while True:
-        if k >= n:
-            return k
-        if k * 3 // 2 >= n:
-            return k * 3 // 2
-        k *= 2
+def padded_count(n: int, smallest: int) -> int:
+    """The least of ``smallest`` x 1, 1.5, 2, 3, 4, 6, ... (``smallest`` a power of two)
+    at least n: padding under 50% and two compiled shapes per doubling. The window
+    table's chunks and the frame derivative's supports are padded so."""
+    m = smallest
+    while m < n:
+        m = m * 3 // 2 if m % 3 else m * 4 // 3  # 2^i -> 3 2^(i-1) -> 2^(i+1)
+    return m
 
 
 @jax.jit
