@@ -134,7 +134,9 @@ def h0_batch(coeffs, params: Params, n: int, seed: int) -> dict:
 
 
 def run_mesh(name: str, args, tmp: Path) -> dict:
-    params = Params(analysis=args.analysis, lattice_floor=args.lattice_floor)
+    params = Params(
+        analysis=args.analysis, lattice_floor=args.lattice_floor, high_band=not args.no_high_band
+    )
     t0 = time.perf_counter()
     mesh = load_mesh(SHARED / name)
     t_load = time.perf_counter() - t0
@@ -212,6 +214,7 @@ def main():
     ap.add_argument("--shared", default=str(SHARED), help="folder of the reference meshes")
     ap.add_argument("--analysis", default="smoothed", choices=("smoothed", "surface"))
     ap.add_argument("--lattice-floor", type=float, default=0.0, help="Params.lattice_floor u0")
+    ap.add_argument("--no-high-band", action="store_true", help="Params(high_band=False)")
     args = ap.parse_args()
     SHARED = Path(args.shared)
     if not SHARED.exists():

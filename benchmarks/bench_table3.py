@@ -310,6 +310,7 @@ def main(argv=None) -> int:
     ap.add_argument("--strength-spheroidal", type=float, help="skip jaxmark's strength search")
     ap.add_argument("--analysis", default="smoothed", choices=("smoothed", "surface"))
     ap.add_argument("--lattice-floor", type=float, default=0.0, help="Params.lattice_floor u0")
+    ap.add_argument("--no-high-band", action="store_true", help="Params(high_band=False)")
     ap.add_argument("--alpha-mean", type=float, help="skip Cho I's alpha search")
     ap.add_argument("--alpha-variance", type=float, help="skip Cho II's alpha search")
     ap.add_argument("--workers", type=int, default=0, help="0: one per core; 1: inline")
@@ -343,7 +344,11 @@ def main(argv=None) -> int:
         workers=args.workers,
         seed=args.seed,
         progress=not args.no_progress,
-        params=Params(analysis=args.analysis, lattice_floor=args.lattice_floor),
+        params=Params(
+            analysis=args.analysis,
+            lattice_floor=args.lattice_floor,
+            high_band=not args.no_high_band,
+        ),
         given={
             "spheroidal": args.strength_spheroidal,
             "cho-mean": args.alpha_mean,

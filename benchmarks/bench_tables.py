@@ -145,6 +145,7 @@ def main(argv=None) -> int:
     ap.add_argument("--analysis", default="smoothed", help="Params.analysis: smoothed or surface")
     ap.add_argument("--strength", type=float, help="Table I's c (default: Params' 0.01)")
     ap.add_argument("--lattice-floor", type=float, default=0.0, help="Params.lattice_floor u0")
+    ap.add_argument("--no-high-band", action="store_true", help="Params(high_band=False)")
     ap.add_argument("--trials", type=int, default=10)
     ap.add_argument("--wrong-keys", type=int, default=10)
     ap.add_argument("--h0-sequences", type=int, default=1000)
@@ -184,7 +185,12 @@ def main(argv=None) -> int:
     attacks = resolve_attacks(args.attacks)
     table_c = {"strength": args.strength} if args.strength else {}
     settings = Settings(
-        params=Params(analysis=args.analysis, lattice_floor=args.lattice_floor, **table_c),
+        params=Params(
+            analysis=args.analysis,
+            lattice_floor=args.lattice_floor,
+            high_band=not args.no_high_band,
+            **table_c,
+        ),
         wrong_keys=args.wrong_keys,
         h0_sequences=args.h0_sequences,
         mrms_samples=args.mrms_samples,

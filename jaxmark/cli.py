@@ -1,7 +1,7 @@
 """The ``jaxmark`` command line.
 
     jaxmark embed IN OUT --key KEY [--strength C] [--patches K] [--n-low NL] [--n-high NH]
-        [--analysis smoothed|surface] [--lattice-floor U0]
+        [--analysis smoothed|surface] [--lattice-floor U0] [--no-high-band]
     jaxmark detect IN --key KEY [--json] [--timings]
     jaxmark detect IN [IN ...] | DIR --key KEY   (one JSON line a suspect)
     jaxmark attack IN OUT NAME [--param name=value ...] --seed S
@@ -242,6 +242,11 @@ def build_parser() -> argparse.ArgumentParser:
             help="u0: below it the low band's lattice cells stop shrinking (about 2c u0 "
             "wide; default 0: the paper's relative lattice; e.g. 0.02 keeps the small "
             "coefficients' votes under noise on fine meshes)",
+        )  # fmt: skip
+        p.add_argument(
+            "--no-high-band", action="store_true",
+            help="embed the low band only (the one detection decides on): D_H is then at "
+            "chance, and the distortion the high band cost is saved",
         )  # fmt: skip
         p.add_argument("--tuned", help="per-degree strengths from `jaxmark tune` (a JSON file)")
 

@@ -45,6 +45,8 @@ def params_from(args):
         value = getattr(args, name, None)
         if value is not None:
             changes[attr] = value
+    if getattr(args, "no_high_band", False):
+        changes["high_band"] = False
     tuned_path = getattr(args, "tuned", None)
     if tuned_path:
         from jaxmark.tune.strengths import TunedStrengths

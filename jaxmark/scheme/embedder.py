@@ -259,7 +259,11 @@ def closed_loop(analyzer: LoopAnalyzer, x0: np.ndarray, streams, verbose=None):
             # (the solver leaves the other rows' residuals out of the step).
             for k, i in enumerate(idents):
                 if i not in aims:
-                    aims[i] = aimed_rows(solver.block(k), degrees, p.n_low)
+                    aims[i] = (
+                        aimed_rows(solver.block(k), degrees, p.n_low)
+                        if p.high_band
+                        else degrees <= p.n_low
+                    )
             solver.aim(np.stack([aims[i] for i in idents]))
         last_score = score
         g, du = solver.step(a, resid, p.eps, x, step_cap, analyzer.step_directions(a))

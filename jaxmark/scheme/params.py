@@ -89,6 +89,10 @@ class Params:
             lattice; u0 > 0 compands every low-band coefficient so that its cell
             is never narrower than about 2 c u0 and t_min leaves none out
             (:mod:`jaxmark.scheme.companding`; needs strengths <= 0.5).
+        high_band: embed the high set L_H too (the paper's D_H). False aims the
+            embedding at the low set only, which ``detect`` decides on: D_H is then
+            at chance, and the distortion the high set cost (18-27% of the MRMS on
+            the bunny and the fandisk, ``docs/design.md``) is left for the low set.
     """
 
     n_patches: int = 7
@@ -117,6 +121,7 @@ class Params:
     detector: str = "ratio"
     reliability_noise: float | None = None
     lattice_floor: float = 0.0
+    high_band: bool = True
 
     def __post_init__(self):
         def bad(name, why):
@@ -163,6 +168,8 @@ class Params:
                 bad("lattice_floor", f"needs strengths <= 0.5 (the largest is {top:g})")
             if self.detector == "weighted":
                 bad("detector", "the weighted detector needs the paper's lattice (lattice_floor=0)")
+        if not isinstance(self.high_band, bool):
+            bad("high_band", "must be True or False")
         if self.n_candidates < self.n_patches:
             bad("n_candidates", "must be >= n_patches")
 

@@ -69,6 +69,26 @@ def test_embedding_is_bit_reproducible(original, marked):
     np.testing.assert_array_equal(again.vertices, marked[0].vertices)
 
 
+def test_low_band_only_embedding_is_detected_and_moves_the_mesh_less(original, marked):
+    """Params(high_band=False) aims at the low band only: the detector still finds the
+    mark on D_L, D_H is not embedded, and the same key moves the surface less."""
+    from jaxmark import metrics
+
+    p = PARAMS.replace(high_band=False)
+    low, _ = embed(original, KEY, p, return_trace=True)
+    det = detect(low, KEY, p)
+    assert det.watermarked and det.d_low >= 0.99
+    assert det.d_high < 0.9  # the high band was left where the low band's moves put it
+    # Detection does not depend on the option: the same figures with the defaults.
+    assert detect(low, KEY, PARAMS).d_low == det.d_low
+    v0, f = np.asarray(original.vertices), np.asarray(original.faces)
+    both = metrics.mrms(v0, f, np.asarray(marked[0].vertices), f, n_samples=20_000, seed=0)
+    only = metrics.mrms(v0, f, np.asarray(low.vertices), f, n_samples=20_000, seed=0)
+    assert only < both
+    again = embed(original, KEY, p)
+    np.testing.assert_array_equal(np.asarray(again.vertices), np.asarray(low.vertices))
+
+
 def test_detection_survives_a_file_round_trip(tmp_path, marked):
     path = tmp_path / "marked.ply"
     save_mesh(marked[0], path)
