@@ -36,6 +36,18 @@ def test_embed_then_detect_json(files, capsys, monkeypatch):
     assert json.loads(capsys.readouterr().out)["watermarked"] is False
 
 
+def test_embed_no_high_band(files, capsys):
+    """--no-high-band reaches the embedder: D_L detected, D_H left at chance."""
+    d, src, out, keyfile = files
+    low = d / "low.ply"
+    argv = ["--key-file", str(keyfile), *SMALL]
+    assert main(["embed", str(src), str(low), *argv, "--no-high-band"]) == 0
+    capsys.readouterr()
+    assert main(["detect", str(low), "--json", *argv]) == 0
+    det = json.loads(capsys.readouterr().out)
+    assert det["watermarked"] is True and det["d_low"] > 0.99 and det["d_high"] < 0.9
+
+
 def test_key_never_printed(files, capsys):
     d, src, out, keyfile = files
     main(["detect", str(out), "--key-file", str(keyfile), *SMALL])
