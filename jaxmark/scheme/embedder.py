@@ -141,12 +141,17 @@ def ratios(coeffs, w, params):
     )  # fmt: skip
 
 
-def aimed_rows(block: np.ndarray, degrees: np.ndarray, n_low: int) -> np.ndarray:
+def aimed_rows(
+    block: np.ndarray, degrees: np.ndarray, n_low: int, high_band: bool = True
+) -> np.ndarray:
     """The rows (a mask over ``degrees``) that a patch's step aims at, from the
     patch's Gram block B M^-1 B^T over all its rows: those of degree <= N, N the
     highest degree whose rows have a map of condition at most ``COND_MAX`` (so
     that its vertices can move them independently), and never fewer than the
-    low band's (D_L, the detection statistic, must be reachable)."""
+    low band's (D_L, the detection statistic, must be reachable). Without
+    ``high_band`` (``Params.high_band``) N is the low band's top degree."""
+    if not high_band:
+        return degrees <= n_low
     for top in np.unique(degrees)[::-1]:
         if top <= n_low:
             break
@@ -259,11 +264,7 @@ def closed_loop(analyzer: LoopAnalyzer, x0: np.ndarray, streams, verbose=None):
             # (the solver leaves the other rows' residuals out of the step).
             for k, i in enumerate(idents):
                 if i not in aims:
-                    aims[i] = (
-                        aimed_rows(solver.block(k), degrees, p.n_low)
-                        if p.high_band
-                        else degrees <= p.n_low
-                    )
+                    aims[i] = aimed_rows(solver.block(k), degrees, p.n_low, p.high_band)
             solver.aim(np.stack([aims[i] for i in idents]))
         last_score = score
         g, du = solver.step(a, resid, p.eps, x, step_cap, analyzer.step_directions(a))
