@@ -1,7 +1,8 @@
 """Every fold-test call of a blind surface analysis, marked vs noisy (session 16): the
 current share, the cells that are folded and their reversed/forward ratio, and a
-degree measure (net signed chart area of faces with centroid inside the disk over
-pi L_M^2), which roughness does not bias."""
+winding-number share (`deg`: charts.fold_share since 273c0bd), which roughness does not
+bias. The logs foldcells-*.log were made at b101553 (the cell rule deciding the layout)
+with a prototype of the winding-number share (no tie rule for points on an edge)."""
 import sys, numpy as np, jaxmark
 import jaxmark.scheme.surface.charts as SC
 from jaxmark.scheme.watermark import analyzer_for, _streams
@@ -23,8 +24,7 @@ def anatomy(xy, cell):
     u, inv = np.unique(keys_, return_inverse=True)
     fwd = np.bincount(inv, weights=np.maximum(a, 0.0)); rev = np.bincount(inv, weights=np.maximum(-a, 0.0))
     folded = rev > fwd / 3.0
-    inside = np.hypot(cen[:, 0], cen[:, 1]) < r
-    deg = float(a[inside].sum() / (np.pi * r * r))
+    deg = f0(xy, r) if "cell" not in f0.__code__.co_varnames else float("nan")
     cells = {(int(k // 1000 + ij0[0]), int(k % 1000 + ij0[1])): (round(float(fw), 6), round(float(rv / max(fw, 1e-30)), 3)) for k, fw, rv in zip(u, fwd, rev)}
     return dict(r=round(r, 4), share=round(float((fwd + rev)[folded].sum() / (fwd + rev).sum()), 5), deg=round(deg, 4), cells=cells,
                 folded=sorted(k for k, (fw, q) in cells.items() if q > 1 / 3))
