@@ -15,8 +15,8 @@ st = _streams(key)
 w = jaxmark.embed(m, st, p)
 f0 = SC.fold_share
 rec = []
-def anatomy(xy, cell):
-    r = cell / SC.FOLD_CELL
+def anatomy(xy, r):
+    cell = r / 8.0  # the cell rule's cells of L_M / 8
     a = SC.signed_areas(xy)
     cen = xy.mean(axis=1)
     ij = np.floor(cen / cell).astype(np.int64); ij0 = ij.min(axis=0); ij -= ij0
@@ -24,12 +24,12 @@ def anatomy(xy, cell):
     u, inv = np.unique(keys_, return_inverse=True)
     fwd = np.bincount(inv, weights=np.maximum(a, 0.0)); rev = np.bincount(inv, weights=np.maximum(-a, 0.0))
     folded = rev > fwd / 3.0
-    deg = f0(xy, r) if "cell" not in f0.__code__.co_varnames else float("nan")
+    deg = f0(xy, r)
     cells = {(int(k // 1000 + ij0[0]), int(k % 1000 + ij0[1])): (round(float(fw), 6), round(float(rv / max(fw, 1e-30)), 3)) for k, fw, rv in zip(u, fwd, rev)}
     return dict(r=round(r, 4), share=round(float((fwd + rev)[folded].sum() / (fwd + rev).sum()), 5), deg=round(deg, 4), cells=cells,
                 folded=sorted(k for k, (fw, q) in cells.items() if q > 1 / 3))
-def fs(xy, cell):
-    rec.append(anatomy(xy, cell)); return f0(xy, cell)
+def fs(xy, radius):
+    rec.append(anatomy(xy, radius)); return f0(xy, radius)
 SC.fold_share = fs
 an = analyzer_for(w.n_vertices, w.faces, p)
 def run(x):
