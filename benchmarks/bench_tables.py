@@ -146,6 +146,7 @@ def main(argv=None) -> int:
     ap.add_argument("--strength", type=float, help="Table I's c (default: Params' 0.01)")
     ap.add_argument("--lattice-floor", type=float, default=0.0, help="Params.lattice_floor u0")
     ap.add_argument("--no-high-band", action="store_true", help="Params(high_band=False)")
+    ap.add_argument("--compensation", type=float, default=1.0, help="Params.compensation alpha")
     ap.add_argument("--trials", type=int, default=10)
     ap.add_argument("--wrong-keys", type=int, default=10)
     ap.add_argument("--h0-sequences", type=int, default=1000)
@@ -189,6 +190,7 @@ def main(argv=None) -> int:
             analysis=args.analysis,
             lattice_floor=args.lattice_floor,
             high_band=not args.no_high_band,
+            compensation=args.compensation,
             **table_c,
         ),
         wrong_keys=args.wrong_keys,

@@ -2,6 +2,7 @@
 
     jaxmark embed IN OUT --key KEY [--strength C] [--patches K] [--n-low NL] [--n-high NH]
         [--analysis smoothed|surface] [--lattice-floor U0] [--no-high-band]
+        [--compensation ALPHA]
     jaxmark detect IN --key KEY [--json] [--timings]
     jaxmark detect IN [IN ...] | DIR --key KEY   (one JSON line a suspect)
     jaxmark attack IN OUT NAME [--param name=value ...] --seed S
@@ -247,6 +248,12 @@ def build_parser() -> argparse.ArgumentParser:
             "--no-high-band", action="store_true",
             help="embed the low band only (the one detection decides on): D_H is then at "
             "chance, and the distortion the high band cost is saved",
+        )  # fmt: skip
+        p.add_argument(
+            "--compensation", type=float, metavar="ALPHA",
+            help="distortion compensation: move each low-band coefficient only this "
+            "fraction (0, 1] of the way to its lattice point (default 1: the paper's "
+            "rule); with a c about 1/ALPHA larger, the same distortion buys more margin",
         )  # fmt: skip
         p.add_argument("--tuned", help="per-degree strengths from `jaxmark tune` (a JSON file)")
 

@@ -41,7 +41,8 @@ def params_from(args):
     changes = {}
     for name, attr in (("strength", "strength"), ("patches", "n_patches"),
                        ("n_low", "n_low"), ("n_high", "n_high"),
-                       ("analysis", "analysis"), ("lattice_floor", "lattice_floor")):  # fmt: skip
+                       ("analysis", "analysis"), ("lattice_floor", "lattice_floor"),
+                       ("compensation", "compensation")):  # fmt: skip
         value = getattr(args, name, None)
         if value is not None:
             changes[attr] = value

@@ -48,6 +48,19 @@ def test_embed_no_high_band(files, capsys):
     assert det["watermarked"] is True and det["d_low"] > 0.99 and det["d_high"] < 0.9
 
 
+def test_embed_compensation(files, capsys):
+    """--compensation reaches the embedder: the loop stops at the targets' own D_L,
+    below 1 by about (1 - alpha) / 2, and the mark is detected."""
+    d, src, out, keyfile = files
+    dc = d / "dc.ply"
+    argv = ["--key-file", str(keyfile), *SMALL]
+    assert main(["embed", str(src), str(dc), *argv, "--compensation", "0.8"]) == 0
+    capsys.readouterr()
+    assert main(["detect", str(dc), "--json", *argv]) == 0
+    det = json.loads(capsys.readouterr().out)
+    assert det["watermarked"] is True and 0.8 < det["d_low"] < 0.97
+
+
 def test_key_never_printed(files, capsys):
     d, src, out, keyfile = files
     main(["detect", str(out), "--key-file", str(keyfile), *SMALL])

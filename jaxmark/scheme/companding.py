@@ -29,6 +29,8 @@ target below r (a lattice point no u reaches) is replaced by the next one up.
 
 from __future__ import annotations
 
+import functools
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -102,13 +104,49 @@ def _embed_companded(u, w, c, t_min, floor, low):
     return jnp.where(low, t, t_paper), jnp.where(low, moved, moved_paper)
 
 
+def _lattice_rule(u, w, c, params):
+    if not params.lattice_floor > 0:
+        return embed_coefficients(u, w, c, params.t_min)
+    low = _low_band(np.shape(u)[-1], params)
+    return _embed_companded(u, w, c, params.t_min, params.lattice_floor, low)
+
+
+@functools.partial(jax.jit, static_argnames=("floor",))
+def _compensate(u, t, moved, c, alpha, floor, ref, low):
+    """u moved ``alpha`` of the way to its target t in the lattice's scale: log|h| of
+    the companded low band (log|u| elsewhere, the paper's relative lattice). Only
+    where t is u's nearest lattice point (within half a cell, L / 2): a target that
+    the floor moved one cell up (the nearest point lay below r, where no u reaches)
+    is reached in full, since a fraction of that move would leave the coefficient
+    nearer the unreachable point."""
+    if floor > 0:
+        hu, ht = compand(u, floor, ref), compand(t, floor, ref)
+    else:
+        hu, ht = _f64(u), _f64(t)
+    lu = jnp.log(jnp.where(moved, jnp.abs(hu), 1.0))
+    lt = jnp.log(jnp.where(moved, jnp.abs(ht), 1.0))
+    half = 0.5 * (jnp.log1p(_f64(c)) - jnp.log1p(-_f64(c)))
+    nearest = jnp.abs(lt - lu) <= half * (1.0 + 1e-9)
+    h = jnp.sign(ht) * jnp.exp(jnp.where(nearest, lu + alpha * (lt - lu), lt))
+    if floor > 0:
+        h = jnp.where(low, expand(h, floor, ref), h)
+    return jnp.where(moved & nearest, h, t)
+
+
 def embed_rule(u, w, c, params):
     """The embedding rule for coefficients u (..., n_coef) with watermark w and
     strengths c (broadcastable): (wu, moved) as
     :func:`jaxmark.scheme.lattice.embed_coefficients` gives them, on companded
     low-band coefficients where ``params.lattice_floor > 0`` (wu back in the units
-    of u), the paper's eq. 49 elsewhere."""
-    if not params.lattice_floor > 0:
-        return embed_coefficients(u, w, c, params.t_min)
+    of u), the paper's eq. 49 elsewhere. With ``params.compensation`` alpha < 1 the
+    low band's targets lie alpha of the way from u to those lattice points, in the
+    lattice's logarithmic scale (the scalar Costa scheme; in full where the floor
+    took the next point up, :func:`_compensate`); the high band's are the lattice
+    points."""
+    t, moved = _lattice_rule(u, w, c, params)
+    if params.compensation == 1.0:
+        return t, moved
     low = _low_band(np.shape(u)[-1], params)
-    return _embed_companded(u, w, c, params.t_min, params.lattice_floor, low)
+    floor, ref = float(params.lattice_floor), REF_FACTOR * params.t_min
+    dc = _compensate(u, t, moved, c, params.compensation, floor, ref, low)
+    return jnp.where(low, dc, t), moved

@@ -235,6 +235,16 @@ def closed_loop(analyzer: LoopAnalyzer, x0: np.ndarray, streams, verbose=None):
             on_target[:, rows] += resid * ~aim
             met = ratios(on_target, w_all[a.patch_ids], p)
         score = min(float(met.d_low), float(np.nan_to_num(met.d_high, nan=1.0)))
+        if p.compensation < 1.0:
+            # The targets themselves sit (1 - alpha) of a cell from their lattice
+            # points: the score is the statistics' shortfall from the targets' own.
+            on_target = a.coeffs.copy()
+            on_target[:, rows] += resid
+            ideal = ratios(on_target, w_all[a.patch_ids], p)
+            score = 1.0 - max(
+                float(ideal.d_low) - float(met.d_low),
+                float(np.nan_to_num(ideal.d_high - met.d_high, nan=0.0)),
+            )
         resid = resid * aim
         tmag = np.stack([np.abs(targets[i][rows]) for i in idents])
         big = (tmag >= p.t_min) & aim

@@ -94,6 +94,14 @@ class Params:
             embedding at the low set only, which ``detect`` decides on: D_H is then
             at chance, and the distortion the high set cost (18-27% of the MRMS on
             the bunny and the fandisk, ``docs/design.md``) is left for the low set.
+        compensation: alpha in (0, 1], distortion compensation (the scalar Costa
+            scheme): each coefficient moves only this fraction of the way to its
+            lattice point, in the lattice's own (logarithmic, companded) scale. 1 is
+            the paper's rule. At alpha < 1 a lattice c / alpha wide costs about the
+            distortion of c at alpha = 1 and leaves a residual of (1 - alpha) of a
+            cell: the no-attack D_L is below 1, and more of the cell is margin for
+            the attack (:func:`jaxmark.scheme.companding.embed_rule`). The detector
+            is unchanged.
     """
 
     n_patches: int = 7
@@ -123,6 +131,7 @@ class Params:
     reliability_noise: float | None = None
     lattice_floor: float = 0.0
     high_band: bool = True
+    compensation: float = 1.0
 
     def __post_init__(self):
         def bad(name, why):
@@ -171,6 +180,8 @@ class Params:
                 bad("detector", "the weighted detector needs the paper's lattice (lattice_floor=0)")
         if not isinstance(self.high_band, bool):
             bad("high_band", "must be True or False")
+        if not 0.0 < self.compensation <= 1.0:
+            bad("compensation", "must lie in (0, 1]")
         if self.n_candidates < self.n_patches:
             bad("n_candidates", "must be >= n_patches")
 

@@ -196,3 +196,56 @@ def test_embedding_with_the_floor_is_detected_and_wrong_keys_are_not(analysis):
     assert metrics.mrms(v, f, np.asarray(marked.vertices), f) <= 5e-4
     again = jaxmark.embed(mesh, "floor test", p)
     np.testing.assert_array_equal(np.asarray(again.vertices), np.asarray(marked.vertices))
+
+
+@pytest.mark.parametrize("floor", [0.0, U0])
+def test_compensation_moves_each_coefficient_alpha_of_the_way(floor):
+    """Params.compensation alpha: each moved low-band target lies alpha of the way
+    from u to the lattice point in the lattice's log scale (log |h|, h companded
+    where there is a floor); the high band's are the lattice points; alpha = 1 is
+    the rule without compensation, bit for bit; the targets' D_L is the scalar
+    Costa scheme's, 1 - (1 - alpha) / 2 on average."""
+    alpha = 0.7
+    p1 = jaxmark.Params(lattice_floor=floor)
+    p = p1.replace(compensation=alpha)
+    u, w = _layout(3, p)
+    low, _ = band_masks(p.n_high, p.n_low, p.n_high)
+    t1, m1 = (np.asarray(a) for a in cp.embed_rule(u, w, C, p1))
+    ta, ma = (np.asarray(a) for a in cp.embed_rule(u, w, C, p))
+    np.testing.assert_array_equal(m1, ma)
+    np.testing.assert_array_equal(ta[:, ~low], t1[:, ~low])
+    h = (lambda x: ref_compand(x, floor, cp.REF_FACTOR * p.t_min)) if floor else (lambda x: x)
+    L = np.log1p(C) - np.log1p(-C)
+    lu, l1, la = (np.log(np.abs(h(x)), where=ma, out=np.zeros(u.shape)) for x in (u, t1, ta))
+    near = ma & low[None, :] & (np.abs(l1 - lu) <= 0.5 * L)  # the nearest point
+    bumped = ma & low[None, :] & ~near  # the floor's next point up: reached in full
+    assert near.sum() > 0.5 * (ma & low[None, :]).sum()
+    np.testing.assert_allclose(la[near] - lu[near], alpha * (l1 - lu)[near], rtol=1e-9, atol=1e-12)
+    np.testing.assert_array_equal(ta[bumped], t1[bumped])
+    sel = ma & low[None, :]
+    assert np.all(np.sign(ta[sel]) == np.sign(u[sel]))
+    np.testing.assert_array_equal(ta[~ma], t1[~ma])
+    d = float(ratios(ta, w, p).d_low)
+    assert abs(d - (1 - (1 - alpha) / 2)) < 0.05
+    with pytest.raises(ValueError, match="parameter compensation="):
+        jaxmark.Params(compensation=0.0)
+    with pytest.raises(ValueError, match="parameter compensation="):
+        jaxmark.Params(compensation=1.2)
+
+
+def test_embedding_with_compensation_is_detected_at_the_targets_statistic():
+    """The closed loop stops at the targets' own D_L (about (1 + alpha) / 2), the mark
+    is detected, a wrong key is not, and the output is reproducible bit for bit."""
+    from jaxmark.mesh.zoo import zoo_mesh
+
+    v, f = zoo_mesh("torus", n=4000)
+    p = jaxmark.Params(analysis="surface", n_patches=4, n_high=8, lattice_floor=U0,
+                       high_band=False, strength=0.0125, compensation=0.8)  # fmt: skip
+    mesh = jaxmark.Mesh(vertices=v, faces=f)
+    marked, trace = jaxmark.embed(mesh, "dc test", p, return_trace=True)
+    det = jaxmark.detect(marked, "dc test", p)
+    assert det.watermarked and 0.85 <= det.d_low <= 0.95
+    assert len(trace.d_low) <= 6
+    assert not jaxmark.detect(marked, "another key", p).watermarked
+    again = jaxmark.embed(mesh, "dc test", p)
+    np.testing.assert_array_equal(np.asarray(again.vertices), np.asarray(marked.vertices))
