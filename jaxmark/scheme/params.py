@@ -53,11 +53,10 @@ class Params:
             parameter-plane area below this fraction of its surface area (a
             folded or crushed chart).
         surface_fold_ratio: with ``analysis="surface"``, a candidate is skipped when
-            more than this fraction of its chart disk is not covered exactly once
-            by its region (the chart map's winding number is 0 or 2 there: another
-            sheet, or the surface turning over onto itself); folds of single
-            triangles (noise on a fine mesh) leave the winding number 1
-            (:mod:`jaxmark.scheme.surface.charts`).
+            the reversed part of its region's chart image weighs more than this
+            fraction of the rest (another sheet, or the surface turning over),
+            measured in chart cells of L_M / 8 so that folds of single triangles
+            (noise on a fine mesh) cancel (:mod:`jaxmark.scheme.surface.charts`).
         min_coherence: a candidate is skipped when the vector area of the surface
             in its Gaussian window, |int w n dA| / (2 pi s^2) (1 for a plane), is
             below this (two sheets, a thin part or a fold in the window;

@@ -17,25 +17,23 @@ the vertices, and the same for every tessellation of the same surface.
 
 The patch's faces are those of the connected region, around the centre's face,
 of faces with a corner at l < L_M. A candidate is skipped when its chart folds:
-another sheet entered the chart, or the surface turns over onto itself. The test
-is the chart map's winding number (degree) on a lattice of the disk l < L_M: the
-signed count of the region's faces covering each point. Where one sheet lies it
-is 1; a sheet turned over onto another, or a reversed sheet over a forward one,
-gives 0; two forward sheets give 2. The chart folds when more than ``fold_ratio``
-of the lattice is not covered exactly once (:func:`fold_share`). The winding
-number at a point depends only on how the region's rim winds around it, so folds
-of single triangles, which noise makes by the thousand on a fine mesh, leave it 1
-exactly; the signed-area quadrature integrates through them in the same way.
-
-History. The rule once counted reversed faces one by one, a property of the
-triangles rather than of the surface: on igea (134k vertices) under 0.7% noise
-every candidate's reversed faces weighed 4-7% of its area, so no patch could be
-placed. Then it counted reversed area in chart cells of L_M / 8 (a cell folded
-where its reversed area exceeded a third of its forward area): noise still
-raised that share on fine meshes by about 0.01 (steep cells near a fold fill with
-crumpled triangles, whose reversed part grows with the noise), against a
-threshold of 0.01, and it flipped layouts (docs/design.md, "The fold test: the
-chart's winding number").
+another sheet entered the chart, or the surface turns over. The test is on the
+chart plane, cut into square cells of side ``FOLD_CELL`` L_M: each face's chart
+area goes to the cell of its chart centroid, a cell is folded when its reversed
+area exceeds a third of its forward area, and the chart folds when its folded
+cells hold more than ``fold_ratio`` of its area (:func:`fold_share`). Noise that
+flips single triangles of a fine mesh reverses a few percent of each cell (the
+signed-area quadrature integrates through such folds); another sheet or the
+surface turned over onto itself reverses as much as it keeps. The rule once
+counted reversed faces one by one, a property of the triangles rather than of the
+surface: on igea (134k vertices) under 0.7% noise every candidate's reversed faces
+weighed 4-7% of its area, so no patch could be placed, and a detection tried all
+256 candidates at every scale (120-220 s); with the cells (and the window
+coherence of :mod:`.layout`) it places 7 in 5.6 s.
+Cells of L_M / 8 rather than / 16: on the horse under 0.7% noise the crumpling
+reaches a sixteenth of L_M (folded cells: median 8.9% of a chart at L_M / 16,
+2.7% at L_M / 8); a fold or another sheet smaller than an eighth of the patch
+moves its coefficients little, the quadrature integrating through it.
 """
 
 from __future__ import annotations
@@ -78,74 +76,32 @@ def signed_areas(xy: np.ndarray) -> np.ndarray:
     )
 
 
-FOLD_GRID = 24
-"""Grid points per L_M of the fold test's sample lattice (:func:`fold_share`)."""
-
-FOLD_REACH = 0.95
-"""The fold test samples the chart disk out to this fraction of L_M: every point
-inside the disk lies in a face with a corner at l < L_M, up to the faces that
-straddle the rim."""
+FOLD_CELL = 1.0 / 8.0
+"""The side of the fold test's chart cells, in units of L_M (module docstring)."""
 
 
-def _covers(t, px, py, sign):
-    """The signed count (+-1 or 0) of each triangle t (N, 3, 2), made counter-clockwise,
-    covering the point (px, py): inside when every edge function is positive, or zero
-    on a top-left edge. Each edge function is evaluated from the edge's
-    lexicographically first end, so the two triangles that share an edge get it
-    with exactly opposite signs, and a point on the edge counts once."""
-    hit = np.ones(len(t), dtype=bool)
-    for a, b in ((0, 1), (1, 2), (2, 0)):
-        pa, pb = t[:, a], t[:, b]
-        dx, dy = pb[:, 0] - pa[:, 0], pb[:, 1] - pa[:, 1]
-        swap = (pa[:, 0] > pb[:, 0]) | ((pa[:, 0] == pb[:, 0]) & (pa[:, 1] > pb[:, 1]))
-        o = np.where(swap[:, None], pb, pa)
-        q = np.where(swap[:, None], pa, pb)
-        e = (q[:, 0] - o[:, 0]) * (py - o[:, 1]) - (q[:, 1] - o[:, 1]) * (px - o[:, 0])
-        e = np.where(swap, -e, e)
-        top_left = (dy < 0) | ((dy == 0) & (dx < 0))
-        hit &= (e > 0) | ((e == 0) & top_left)
-    return np.where(hit, sign, 0)
-
-
-def fold_share(xy: np.ndarray, radius: float) -> float:
-    """The share of the chart disk that the region's faces (corner coordinates xy,
-    (F, 3, 2)) do not cover exactly once: the disk sampled on a lattice of spacing
-    ``radius / FOLD_GRID`` out to ``FOLD_REACH`` radius, and at each point the
-    winding number of the chart map (the signed count of the faces covering it).
-    A fold of the surface onto itself or another sheet gives 0 or 2 there; folds of
-    single triangles (noise) leave the winding number 1, since it depends on where
-    the region's rim maps only (the module doc)."""
-    h = radius / FOLD_GRID
-    g = xy / h - 0.5  # lattice points at integer g: chart points (i + 1/2) h
-    area2 = (g[:, 1, 0] - g[:, 0, 0]) * (g[:, 2, 1] - g[:, 0, 1]) - (g[:, 2, 0] - g[:, 0, 0]) * (
-        g[:, 1, 1] - g[:, 0, 1]
-    )
-    keep = area2 != 0.0
-    g, sign = g[keep], np.sign(area2[keep]).astype(np.int64)
-    g = np.where((sign < 0)[:, None, None], g[:, [0, 2, 1]], g)  # counter-clockwise
-    lo = np.ceil(g.min(axis=1)).astype(np.int64)
-    hi = np.floor(g.max(axis=1)).astype(np.int64)
-    ni = np.maximum(hi[:, 0] - lo[:, 0] + 1, 0)
-    nj = np.maximum(hi[:, 1] - lo[:, 1] + 1, 0)
-    count = ni * nj
-    face = np.repeat(np.arange(len(g)), count)
-    k = np.arange(int(count.sum())) - np.repeat(np.cumsum(count) - count, count)
-    pi = lo[face, 0] + k // nj[face]
-    pj = lo[face, 1] + k % nj[face]
-    s = _covers(g[face], pi.astype(float), pj.astype(float), sign[face])
-    m = FOLD_GRID + 1
-    near = (np.abs(pi) <= m) & (np.abs(pj) <= m)
-    degree = np.zeros((2 * m + 1, 2 * m + 1), dtype=np.int64)
-    np.add.at(degree, (pi[near] + m, pj[near] + m), s[near])
-    c = np.arange(-m, m + 1) + 0.5
-    inside = np.hypot(c[:, None], c[None, :]) < FOLD_REACH * FOLD_GRID
-    return float(np.mean(degree[inside] != 1))
+def fold_share(xy: np.ndarray, cell: float) -> float:
+    """The folded share of the chart area of faces with corner coordinates xy
+    (F, 3, 2), in square cells of side ``cell`` (each face in the cell of its chart
+    centroid): a cell is folded when its reversed area exceeds a third of its
+    forward area (where one sheet lies, reversed triangles of noise are a few
+    percent of it; another sheet, or the surface turned over onto itself, is as
+    large as it); the share is the folded cells' area over all cells'."""
+    a = signed_areas(xy)
+    ij = np.floor(xy.mean(axis=1) / cell).astype(np.int64)
+    ij -= ij.min(axis=0)
+    _, inv = np.unique(ij[:, 0] * (int(ij[:, 1].max()) + 1) + ij[:, 1], return_inverse=True)
+    fwd = np.bincount(inv, weights=np.maximum(a, 0.0))
+    rev = np.bincount(inv, weights=np.maximum(-a, 0.0))
+    total = float((fwd + rev).sum())
+    folded = rev > fwd / 3.0
+    return float((fwd + rev)[folded].sum() / total) if total > 0 else 1.0
 
 
 def patch_faces(surface, frame, fold_ratio: float):
     """(faces (p,), fold) of a patch: the connected region of faces reaching l < L_M
-    around the centre's face, and the share of its chart disk not covered exactly
-    once (:func:`fold_share`); faces is None when the chart folds (fold >
+    around the centre's face, and its chart's reversed share (:func:`fold_share` in
+    cells of ``FOLD_CELL`` L_M); faces is None when the chart folds (fold >
     fold_ratio)."""
     v, f = surface.vertices, surface.faces
     xy = chart_xy(v, frame.centre, frame.e1, frame.e2, frame.normal, frame.curvature)
@@ -158,5 +114,5 @@ def patch_faces(surface, frame, fold_ratio: float):
         return None, 1.0
     _, lab = csg.connected_components(surface.adjacency[cand][:, cand], directed=False)
     faces = cand[lab == lab[where]]
-    fold = fold_share(xy[f[faces]], frame.radius)
+    fold = fold_share(xy[f[faces]], FOLD_CELL * frame.radius)
     return (faces if fold <= fold_ratio else None), fold

@@ -1,8 +1,7 @@
 """Per-cell anatomy of the fold test on a marked mesh and under noise (session 16):
 the current share and a noise-debiased share (the cells' median reversed/net ratio
 taken out of every cell first). The logs were made at b101553 (the cell rule in the
-analysis); since 273c0bd the analysis uses the winding-number test and this script
-recomputes the cell rule itself."""
+analysis, as again since the revert of 273c0bd)."""
 import sys, numpy as np, jaxmark
 import jaxmark.scheme.surface.charts as SC
 from jaxmark.scheme.watermark import analyzer_for, _streams
@@ -30,10 +29,10 @@ def anatomy(xy, cell):
     folded = rev > fwd / 3.0
     return dict(rho=rho, mean_rev=float(rev.sum() / net.sum()), share=float((fwd + rev)[folded].sum() / (fwd + rev).sum()),
                 share_debiased=share_d, n_folded=int(folded.sum()), n_folded_d=int(fo.sum()), ncell=len(fwd))
-def fs(xy, radius):
-    out = f0(xy, radius)
-    if abs(radius - target_r) < 2e-3:
-        rec.append(anatomy(xy, radius / 8.0))
+def fs(xy, cell):
+    out = f0(xy, cell)
+    if abs(cell / SC.FOLD_CELL - target_r) < 2e-3:
+        rec.append(anatomy(xy, cell))
     return out
 SC.fold_share = fs
 an = analyzer_for(w.n_vertices, w.faces, p)

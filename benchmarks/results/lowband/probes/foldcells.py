@@ -1,10 +1,11 @@
 """Every fold-test call of a blind surface analysis, marked vs noisy (session 16): the
 current share, the cells that are folded and their reversed/forward ratio, and a
-winding-number share (`deg`: charts.fold_share since 273c0bd), which roughness does not
+winding-number share (`deg`: winding.py, the test of 273c0bd), which roughness does not
 bias. The logs foldcells-*.log were made at b101553 (the cell rule deciding the layout)
 with a prototype of the winding-number share (no tie rule for points on an edge)."""
 import sys, numpy as np, jaxmark
 import jaxmark.scheme.surface.charts as SC
+from winding import winding_share
 from jaxmark.scheme.watermark import analyzer_for, _streams
 from jaxmark.attacks import find_attack
 mesh_name, key, c, u0 = sys.argv[1], sys.argv[2], float(sys.argv[3]), float(sys.argv[4])
@@ -24,12 +25,12 @@ def anatomy(xy, r):
     u, inv = np.unique(keys_, return_inverse=True)
     fwd = np.bincount(inv, weights=np.maximum(a, 0.0)); rev = np.bincount(inv, weights=np.maximum(-a, 0.0))
     folded = rev > fwd / 3.0
-    deg = f0(xy, r)
+    deg = winding_share(xy, r)
     cells = {(int(k // 1000 + ij0[0]), int(k % 1000 + ij0[1])): (round(float(fw), 6), round(float(rv / max(fw, 1e-30)), 3)) for k, fw, rv in zip(u, fwd, rev)}
     return dict(r=round(r, 4), share=round(float((fwd + rev)[folded].sum() / (fwd + rev).sum()), 5), deg=round(deg, 4), cells=cells,
                 folded=sorted(k for k, (fw, q) in cells.items() if q > 1 / 3))
-def fs(xy, radius):
-    rec.append(anatomy(xy, radius)); return f0(xy, radius)
+def fs(xy, cell):
+    rec.append(anatomy(xy, cell / SC.FOLD_CELL)); return f0(xy, cell)
 SC.fold_share = fs
 an = analyzer_for(w.n_vertices, w.faces, p)
 def run(x):
