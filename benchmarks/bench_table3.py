@@ -311,6 +311,7 @@ def main(argv=None) -> int:
     ap.add_argument("--analysis", default="smoothed", choices=("smoothed", "surface"))
     ap.add_argument("--lattice-floor", type=float, default=0.0, help="Params.lattice_floor u0")
     ap.add_argument("--no-high-band", action="store_true", help="Params(high_band=False)")
+    ap.add_argument("--compensation", type=float, default=1.0, help="Params.compensation alpha")
     ap.add_argument("--alpha-mean", type=float, help="skip Cho I's alpha search")
     ap.add_argument("--alpha-variance", type=float, help="skip Cho II's alpha search")
     ap.add_argument("--workers", type=int, default=0, help="0: one per core; 1: inline")
@@ -348,6 +349,7 @@ def main(argv=None) -> int:
             analysis=args.analysis,
             lattice_floor=args.lattice_floor,
             high_band=not args.no_high_band,
+            compensation=args.compensation,
         ),
         given={
             "spheroidal": args.strength_spheroidal,
