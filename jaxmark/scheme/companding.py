@@ -36,7 +36,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxmark.scheme.bands import band_masks, n_max_from
-from jaxmark.scheme.lattice import embed_coefficients
+from jaxmark.scheme.lattice import embed_coefficients, log_ratio
 
 __all__ = ["REF_FACTOR", "compand", "detector_coefficients", "embed_rule", "expand"]
 
@@ -112,7 +112,7 @@ def _lattice_rule(u, w, c, params):
 
 
 @functools.partial(jax.jit, static_argnames=("floor",))
-def _compensate(u, t, moved, c, alpha, floor, ref, low):
+def _compensate(u, t, moved, c, alpha, floor, ref):
     """u moved ``alpha`` of the way to its target t in the lattice's scale: log|h| of
     the companded low band (log|u| elsewhere, the paper's relative lattice). Only
     where t is u's nearest lattice point (within half a cell, L / 2): a target that
@@ -125,11 +125,11 @@ def _compensate(u, t, moved, c, alpha, floor, ref, low):
         hu, ht = _f64(u), _f64(t)
     lu = jnp.log(jnp.where(moved, jnp.abs(hu), 1.0))
     lt = jnp.log(jnp.where(moved, jnp.abs(ht), 1.0))
-    half = 0.5 * (jnp.log1p(_f64(c)) - jnp.log1p(-_f64(c)))
+    half = 0.5 * log_ratio(c)
     nearest = jnp.abs(lt - lu) <= half * (1.0 + 1e-9)
     h = jnp.sign(ht) * jnp.exp(jnp.where(nearest, lu + alpha * (lt - lu), lt))
     if floor > 0:
-        h = jnp.where(low, expand(h, floor, ref), h)
+        h = expand(h, floor, ref)  # the high band's entries are discarded by the caller
     return jnp.where(moved & nearest, h, t)
 
 
@@ -148,5 +148,5 @@ def embed_rule(u, w, c, params):
         return t, moved
     low = _low_band(np.shape(u)[-1], params)
     floor, ref = float(params.lattice_floor), REF_FACTOR * params.t_min
-    dc = _compensate(u, t, moved, c, params.compensation, floor, ref, low)
+    dc = _compensate(u, t, moved, c, params.compensation, floor, ref)
     return jnp.where(low, dc, t), moved
