@@ -66,9 +66,11 @@ def _cmd_embed(args):
     dt = time.perf_counter() - t0
     with tm.phase("save"):
         save_mesh(marked, out, overwrite=args.overwrite)
+    placed = trace.n_patches[-1]
+    short = f" ({placed} of {params.n_patches} patches placed)" if placed < params.n_patches else ""
     print(
         f"embedded into {out}: D_L={trace.d_low[-1]:.5f} D_H={trace.d_high[-1]:.5f} "
-        f"after {len(trace.d_low) - 1} iterations, {dt:.1f} s"
+        f"after {len(trace.d_low) - 1} iterations, {dt:.1f} s{short}"
     )
 
 

@@ -198,8 +198,9 @@ class Analyzer:
     ) -> Analysis:
         """Analyse positions x (len(self.vertices), 3) with the key's streams.
 
-        With ``require_all`` (embedding) fewer than K placeable patches is an
-        error; without it (detection of a possibly attacked mesh) the patches
+        With ``require_all`` (embedding) fewer than ``params.patches_needed``
+        placeable patches is an error (from there up to K, the placed ones are
+        used); without it (detection of a possibly attacked mesh) the patches
         that could be placed are used, each keeping its own watermark row.
         ``prepared`` (from :meth:`prepare` on the same x) lets many keys share
         the key-independent work. The coefficients come from the reduced face
@@ -224,9 +225,10 @@ class Analyzer:
             first = first or (ids, charts)
         else:
             ids, charts = first
-        if len(charts) < (p.n_patches if require_all else 1):
+        if len(charts) < (p.patches_needed if require_all else 1):
             raise PatchError(
-                f"only {len(charts)} of {p.n_patches} patches could be placed on this mesh"
+                f"only {len(charts)} of {p.n_patches} patches could be placed on this mesh "
+                f"(embedding needs {p.patches_needed})"
             )
         u = pr.jacobi[2]
         u_filled = self.fill.lift @ u

@@ -105,12 +105,15 @@ def displacement_budget(params, radius: float) -> float:
 
 
 class EmbedTrace(NamedTuple):
-    """Per iteration: D_L, D_H, the largest relative target residual, RMS step."""
+    """Per iteration: D_L, D_H, the largest relative target residual, RMS step, and
+    the patches the blind analysis placed (K, or fewer where the layout runs out of
+    candidates, down to ``Params.patches_needed``)."""
 
     d_low: list
     d_high: list
     max_rel_residual: list
     rms_step: list
+    n_patches: list
 
 
 def strengths(params) -> np.ndarray:
@@ -207,7 +210,7 @@ def closed_loop(analyzer: LoopAnalyzer, x0: np.ndarray, streams, verbose=None):
             targets[ident] = np.where(moved, t, coeffs)
         return targets[ident]
 
-    trace = EmbedTrace([], [], [], [])
+    trace = EmbedTrace([], [], [], [], [])
     x = x0.copy()
     best = (-np.inf, x0, None)
     budget = displacement_budget(p, float(np.max(a.radii)))
@@ -252,6 +255,7 @@ def closed_loop(analyzer: LoopAnalyzer, x0: np.ndarray, streams, verbose=None):
         trace.d_low.append(float(stats.d_low))
         trace.d_high.append(float(stats.d_high))
         trace.max_rel_residual.append(rel)
+        trace.n_patches.append(len(a.patch_ids))
         if verbose:
             verbose(
                 f"iter {it}: D_L={stats.d_low:.5f} D_H={stats.d_high:.5f} "

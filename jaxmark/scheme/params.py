@@ -61,6 +61,11 @@ class Params:
             in its Gaussian window, |int w n dA| / (2 pi s^2) (1 for a plane), is
             below this (two sheets, a thin part or a fold in the window;
             ``analysis="surface"``).
+        min_patches: the fewest patches an embedding accepts (None: half of K, rounded
+            up). Where the layout places fewer than K but at least this many (a thin
+            or small shape on which the key's candidates run out), the mark goes into
+            those; with fewer, ``embed`` refuses. Detection uses whatever is placed.
+            A mesh that places K is embedded as before.
         n_candidates: candidate patches drawn from the key, tried in order until K
             are placed. The draws are prefix-stable (the first 128 of 256 are the
             128 drawn alone), so more candidates change only a key that placed
@@ -119,6 +124,7 @@ class Params:
     surface_fold_ratio: float = 0.01
     min_coherence: float = 0.5
     n_candidates: int = 256
+    min_patches: int | None = None
     analysis: str = "smoothed"
     smoothing: SmoothingParams = field(default_factory=SmoothingParams)
     heat_time: float | None = None
@@ -183,6 +189,15 @@ class Params:
             bad("compensation", "must lie in (0, 1]")
         if self.n_candidates < self.n_patches:
             bad("n_candidates", "must be >= n_patches")
+        if self.min_patches is not None and not (
+            isinstance(self.min_patches, int) and 1 <= self.min_patches <= self.n_patches
+        ):
+            bad("min_patches", "must be None or an integer from 1 to n_patches")
+
+    @property
+    def patches_needed(self) -> int:
+        """The fewest patches an embedding accepts (``min_patches``, or ceil(K / 2))."""
+        return -(-self.n_patches // 2) if self.min_patches is None else self.min_patches
 
     @property
     def c_high(self) -> float:

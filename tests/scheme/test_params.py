@@ -31,3 +31,13 @@ def test_dicts_with_alpha_still_load(tmp_path):
     check_run_file(tmp_path, settings, {"m": "0" * 16})
     with pytest.raises(Exception, match="other settings"):
         check_run_file(tmp_path, Settings(params=Params(n_patches=4)), {"m": "0" * 16})
+
+
+def test_patches_needed_is_half_of_k_unless_set():
+    assert Params().patches_needed == 4 and Params(n_patches=4).patches_needed == 2
+    assert Params(n_patches=1).patches_needed == 1
+    assert Params(min_patches=7).patches_needed == 7
+    for bad in (0, 8, 2.0):
+        with pytest.raises(ValueError, match="min_patches"):
+            Params(min_patches=bad)
+    assert Params.from_dict(Params(min_patches=3).to_dict()) == Params(min_patches=3)

@@ -439,11 +439,31 @@ def test_more_candidates_change_only_keys_that_ran_out():
     an = SurfaceAnalyzer(len(v), f, p)
     pr = an.prepare(v[an.vertices])
     with pytest.raises(jaxmark.PatchError, match="only 6 of 7"):
-        SurfaceAnalyzer(len(v), f, p.replace(n_candidates=128)).analyze(
+        SurfaceAnalyzer(len(v), f, p.replace(n_candidates=128, min_patches=7)).analyze(
             v[an.vertices], streams, prepared=pr, with_maps=False
         )
     a = an.analyze(v[an.vertices], streams, prepared=pr, with_maps=False)
     assert len(a.patch_ids) == 7 and a.patch_ids.max() >= 128
+
+
+def test_embedding_takes_the_patches_the_layout_places_down_to_min_patches():
+    """Where the key's candidates run out before K patches (the relief plate, "bench
+    key 8", 128 candidates: 6 of 7), the mark goes into the placed ones and detection
+    finds it; ``min_patches`` above that refuses, with a one-line error that says how
+    many were placed and how many embedding needs."""
+    from jaxmark import metrics
+
+    v, f = zoo_mesh("plate")
+    p = jaxmark.Params(analysis="surface", n_candidates=128)
+    mesh = jaxmark.Mesh(vertices=v, faces=f)
+    marked, trace = jaxmark.embed(mesh, "bench key 8", p, return_trace=True)
+    assert trace.n_patches[0] == 6 and trace.n_patches[-1] == 6
+    det = jaxmark.detect(marked, "bench key 8", p)
+    assert det.watermarked and det.n_patches == 6 and det.d_low >= 0.999
+    assert metrics.mrms(v, f, np.asarray(marked.vertices), f) <= 3e-4
+    assert not jaxmark.detect(marked, "another key", p).watermarked
+    with pytest.raises(jaxmark.PatchError, match=r"only 6 of 7 .*\(embedding needs 7\)"):
+        jaxmark.embed(mesh, "bench key 8", p.replace(min_patches=7))
 
 
 def test_frame_derivative_holds_the_first_centre(analysed):

@@ -291,8 +291,9 @@ class SurfaceAnalyzer:
     ) -> SurfaceAnalysis:
         """Analyse positions x (len(self.vertices), 3) with the key's streams.
 
-        With ``require_all`` (embedding) fewer than K placeable patches is an
-        error; without it (detection of a possibly attacked mesh) the patches
+        With ``require_all`` (embedding) fewer than ``params.patches_needed``
+        placeable patches is an error (from there up to K, the placed ones are
+        used); without it (detection of a possibly attacked mesh) the patches
         that could be placed are used, each keeping its own watermark row.
         ``prepared`` (from :meth:`prepare` on the same x) lets many keys share
         the key-independent work; ``with_maps`` also computes each patch's
@@ -308,9 +309,10 @@ class SurfaceAnalyzer:
         unit = np.sqrt(4.0 / p.n_patches)
         dirs = line_directions(cand.points, pr.covariance)
         patches = self._place(pr.surface, cand, dirs, unit)
-        if len(patches) < (p.n_patches if require_all else 1):
+        if len(patches) < (p.patches_needed if require_all else 1):
             raise PatchError(
-                f"only {len(patches)} of {p.n_patches} patches could be placed on this mesh; "
+                f"only {len(patches)} of {p.n_patches} patches could be placed on this mesh "
+                f"(embedding needs {p.patches_needed}); "
                 "try fewer patches (--patches) or a mesh with more surface detail"
             )
         y = pr.normalized
