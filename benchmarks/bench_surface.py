@@ -53,7 +53,8 @@ def run_one(name, v, f, analysis, key, wrong_keys=1, strength=None, t_min=None, 
     mesh = jaxmark.Mesh(vertices=v, faces=f)
     rec = {"mesh": name, "analysis": analysis, "key": key, "vertices": len(v),
            "strength": params.strength, "t_min": params.t_min,
-           "lattice_floor": params.lattice_floor, "high_band": params.high_band}  # fmt: skip
+           "lattice_floor": params.lattice_floor, "lattice_ceiling": params.lattice_ceiling,
+           "high_band": params.high_band}  # fmt: skip
     t = time.perf_counter()
     try:
         marked, trace = jaxmark.embed(mesh, key, params, return_trace=True)
@@ -117,6 +118,7 @@ def main():
     ap.add_argument("--first-key", type=int, default=0, help="keys 'bench key K', K from this")
     ap.add_argument("--t-min", type=float, help="t_min (default: Params')")
     ap.add_argument("--lattice-floor", type=float, default=0.0, help="Params.lattice_floor u0")
+    ap.add_argument("--lattice-ceiling", type=float, default=0.0, help="Params.lattice_ceiling U1")
     ap.add_argument("--no-high-band", action="store_true", help="Params(high_band=False)")
     args = ap.parse_args()
     ATTACKS[:] = [a for a in args.attacks.split(",") if a]
@@ -132,6 +134,7 @@ def main():
             for k in range(args.first_key, args.first_key + args.keys):
                 rec = run_one(name, *mesh, analysis, f"bench key {k}", args.wrong_keys,
                               args.strength, args.t_min, lattice_floor=args.lattice_floor,
+                              lattice_ceiling=args.lattice_ceiling,
                               high_band=not args.no_high_band)  # fmt: skip
                 rec["load_average"] = os.getloadavg()[0]
                 records.append(rec)

@@ -145,6 +145,7 @@ def main(argv=None) -> int:
     ap.add_argument("--analysis", default="smoothed", help="Params.analysis: smoothed or surface")
     ap.add_argument("--strength", type=float, help="Table I's c (default: Params' 0.01)")
     ap.add_argument("--lattice-floor", type=float, default=0.0, help="Params.lattice_floor u0")
+    ap.add_argument("--lattice-ceiling", type=float, default=0.0, help="Params.lattice_ceiling U1")
     ap.add_argument("--no-high-band", action="store_true", help="Params(high_band=False)")
     ap.add_argument("--compensation", type=float, default=1.0, help="Params.compensation alpha")
     ap.add_argument("--trials", type=int, default=10)
@@ -189,6 +190,7 @@ def main(argv=None) -> int:
         params=Params(
             analysis=args.analysis,
             lattice_floor=args.lattice_floor,
+            lattice_ceiling=args.lattice_ceiling,
             high_band=not args.no_high_band,
             compensation=args.compensation,
             **table_c,

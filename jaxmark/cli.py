@@ -1,8 +1,8 @@
 """The ``jaxmark`` command line.
 
     jaxmark embed IN OUT --key KEY [--strength C] [--patches K] [--n-low NL] [--n-high NH]
-        [--analysis smoothed|surface] [--lattice-floor U0] [--no-high-band]
-        [--compensation ALPHA]
+        [--analysis smoothed|surface] [--lattice-floor U0] [--lattice-ceiling U1]
+        [--no-high-band] [--compensation ALPHA]
     jaxmark detect IN --key KEY [--json] [--timings]
     jaxmark detect IN [IN ...] | DIR --key KEY   (one JSON line a suspect)
     jaxmark attack IN OUT NAME [--param name=value ...] --seed S
@@ -245,6 +245,12 @@ def build_parser() -> argparse.ArgumentParser:
             help="u0: below it the low band's lattice cells stop shrinking (about 2c u0 "
             "wide; default 0: the paper's relative lattice; e.g. 0.02 keeps the small "
             "coefficients' votes under noise on fine meshes)",
+        )  # fmt: skip
+        p.add_argument(
+            "--lattice-ceiling", type=float, metavar="U1",
+            help="U1: above it the low band's lattice cells stop growing (about 2c U1 "
+            "wide) and D_L's weights stop at U1 (default 0: the paper's relative "
+            "lattice); the distortion the patches of large relief cost is cut",
         )  # fmt: skip
         p.add_argument(
             "--no-high-band", action="store_true",

@@ -42,6 +42,7 @@ def params_from(args):
     for name, attr in (("strength", "strength"), ("patches", "n_patches"),
                        ("n_low", "n_low"), ("n_high", "n_high"),
                        ("analysis", "analysis"), ("lattice_floor", "lattice_floor"),
+                       ("lattice_ceiling", "lattice_ceiling"),
                        ("compensation", "compensation")):  # fmt: skip
         value = getattr(args, name, None)
         if value is not None:

@@ -48,7 +48,7 @@ from jaxmark.mesh.mesh_type import Mesh
 from jaxmark.scheme import watermark as scheme
 from jaxmark.scheme.analysis import PatchError
 from jaxmark.scheme.batch_detection import batch_detection_ratio
-from jaxmark.scheme.companding import detector_coefficients
+from jaxmark.scheme.companding import detector_coefficients, weight_cap
 from jaxmark.scheme.embedder import ratios, strengths
 from jaxmark.scheme.h0_sequences import random_watermarks
 from jaxmark.scheme.keys import key_streams
@@ -302,7 +302,9 @@ class SpheroidalMethod:
             return np.zeros(0), np.zeros(0), extra
         rw = random_watermarks(raw_key(seed), n, a.coeffs.shape[0], p.n_high)
         h = detector_coefficients(a.coeffs, p)  # what the lattice sees
-        d, _ = batch_detection_ratio(h, rw, strengths(p), p.t_min, p.n_low, p.n_high)
+        d, _ = batch_detection_ratio(
+            h, rw, strengths(p), p.t_min, p.n_low, p.n_high, weight_cap=weight_cap(p)
+        )
         return np.asarray(d), batch_log10_pfa(a.coeffs, rw, p), extra
 
 

@@ -36,7 +36,7 @@ def _f64(x):
 _CHUNK = 16  # entries per inner-loop step of the batch kernel (unrolled)
 
 
-def _entry_constants(coeffs, c, t_min, low, high):
+def _entry_constants(coeffs, c, t_min, low, high, cap):
     """Per band entry e the constants of the batch kernel, compacted to S_F candidates.
 
     With a = |u'_e| and s = 1 - c w, x = a s runs over [a(1-c), a(1+c)], exactly
@@ -53,8 +53,12 @@ def _entry_constants(coeffs, c, t_min, low, high):
     kernel stops after ``n_candidates`` entries (rounded up to a chunk), so its
     work is proportional to the possible size of S_F, not to K * n_coef.
 
+    A vote's weight is g = min(a, cap) (``weight_cap`` of :func:`batch_detection_ratio`):
+    P and Qc are scaled by g / a, so that |x P - Qc| is g (1 - v), and the
+    denominator sums g.
+
     Returns (consts, n_candidates): consts is a tuple of (E_pad,) arrays
-    (a, c, t, D0, P0, P1, Qc, is_low as 0/1, patch, flat) with padding entries
+    (a, c, t, D0, P0, P1, Qc, is_low as 0/1, patch, flat, g) with padding entries
     that have a = 0 (never in S_F).
     """
     k, n_coef = coeffs.shape
@@ -73,9 +77,10 @@ def _entry_constants(coeffs, c, t_min, low, high):
     j0 = _lattice.lattice_index(a * (1.0 - cb), cb, tb)
     d0 = _lattice.cell_edge(j0, cb, tb)
     d1 = _lattice.cell_edge(j0 + 1, cb, tb)
-    p0 = a / (cb * d0)
-    p1 = a / (cb * d1)
-    qc = a * (1.0 - cb) / cb
+    g = jnp.minimum(a, _f64(cap))
+    p0 = g / (cb * d0)
+    p1 = g / (cb * d1)
+    qc = g * (1.0 - cb) / cb
     lo = jnp.asarray(in_low, jnp.float64)[order]
     pt = jnp.asarray(patch)[order]
     fl = jnp.asarray(flat)[order]
@@ -95,6 +100,7 @@ def _entry_constants(coeffs, c, t_min, low, high):
         padded(lo, 0.0),
         padded(pt, 0),
         padded(fl, 0),
+        padded(jnp.where(candidate[order], g, 0.0), 0.0),
     )
     return consts, n_candidates
 
@@ -112,7 +118,7 @@ def _block_kernel(consts, n_candidates, w_rows, block_size):
 
     def body(k, carry):
         nl, dl, nh, dh = carry
-        a, c, t, d0, p0, p1, qc, lo, pt, fl = (
+        a, c, t, d0, p0, p1, qc, lo, pt, fl, g = (
             jax.lax.dynamic_slice_in_dim(x, k * _CHUNK, _CHUNK) for x in consts
         )
         w = jax.lax.optimization_barrier(w_rows(pt, fl, k * _CHUNK))
@@ -120,7 +126,7 @@ def _block_kernel(consts, n_candidates, w_rows, block_size):
             x = a[e] * (1.0 - c[e] * w[e])
             m = x >= t[e]
             y = jnp.where(m, jnp.abs(x * jnp.where(x >= d0[e], p1[e], p0[e]) - qc[e]), 0.0)
-            den = jnp.where(m, a[e], 0.0)
+            den = jnp.where(m, g[e], 0.0)
             hi = 1.0 - lo[e]
             nl, dl = nl + y * lo[e], dl + den * lo[e]
             nh, dh = nh + y * hi, dh + den * hi
@@ -136,10 +142,10 @@ def _block_kernel(consts, n_candidates, w_rows, block_size):
 
 
 @functools.partial(jax.jit, static_argnames=("n_low", "n_high", "block_size", "n_seq"))
-def _batch_random(coeffs, seed, c, t_min, *, n_low, n_high, block_size, n_seq):
+def _batch_random(coeffs, seed, c, t_min, cap, *, n_low, n_high, block_size, n_seq):
     k, n_coef = coeffs.shape
     low, high = band_masks(n_max_from(n_coef), n_low, n_high)
-    consts, n_cand = _entry_constants(coeffs, c, t_min, low, high)
+    consts, n_cand = _entry_constants(coeffs, c, t_min, low, high, cap)
     offsets = entry_offsets(seed, consts[8], consts[9])
     n_blocks = -(-n_seq // block_size)
 
@@ -158,11 +164,11 @@ def _batch_random(coeffs, seed, c, t_min, *, n_low, n_high, block_size, n_seq):
 
 
 @functools.partial(jax.jit, static_argnames=("n_low", "n_high", "block_size"))
-def _batch_array(coeffs, w_batch, c, t_min, *, n_low, n_high, block_size):
+def _batch_array(coeffs, w_batch, c, t_min, cap, *, n_low, n_high, block_size):
     k, n_coef = coeffs.shape
     n_seq = w_batch.shape[0]
     low, high = band_masks(n_max_from(n_coef), n_low, n_high)
-    consts, n_cand = _entry_constants(coeffs, c, t_min, low, high)
+    consts, n_cand = _entry_constants(coeffs, c, t_min, low, high, cap)
     n_blocks = -(-n_seq // block_size)
     pad = n_blocks * block_size - n_seq
     wb = jnp.pad(w_batch, ((0, pad), (0, 0), (0, 0)))
@@ -179,7 +185,9 @@ def _batch_array(coeffs, w_batch, c, t_min, *, n_low, n_high, block_size):
     return dl.reshape(-1)[:n_seq], dh.reshape(-1)[:n_seq]
 
 
-def batch_detection_ratio(coeffs, w_batch, c, t_min, n_low: int, n_high: int, *, block_size=4096):
+def batch_detection_ratio(
+    coeffs, w_batch, c, t_min, n_low: int, n_high: int, *, block_size=4096, weight_cap=float("inf")
+):
     """D_L and D_H (eq. 59) of B watermark sequences against the same K patches.
 
     One jitted call; the B sequences are processed ``block_size`` at a time with
@@ -197,6 +205,7 @@ def batch_detection_ratio(coeffs, w_batch, c, t_min, n_low: int, n_high: int, *,
       c, t_min: as in :func:`detection_ratio` (scalar, (n_coef,) or (K, n_coef)).
       n_low, n_high: band limits (static ints).
       block_size: sequences per block (static).
+      weight_cap: as in :func:`detection_ratio` (votes weighed by min(|u'|, cap)).
 
     Returns:
       (d_low, d_high), each float64 (B,); nan where the band's S_F is empty.
@@ -221,10 +230,11 @@ def batch_detection_ratio(coeffs, w_batch, c, t_min, n_low: int, n_high: int, *,
             )
         bs = int(min(block_size, w_batch.n_sequences))
         return _batch_random(
-            coeffs, w_batch.seed, c, t_min, block_size=bs, n_seq=w_batch.n_sequences, **kw
-        )
+            coeffs, w_batch.seed, c, t_min, weight_cap, block_size=bs,
+            n_seq=w_batch.n_sequences, **kw,
+        )  # fmt: skip
     w_batch = _f64(w_batch)
     if w_batch.ndim != 3 or w_batch.shape[1:] != (k, n_coef):
         raise ValueError(f"w_batch must be (B, {k}, {n_coef}), got shape {w_batch.shape}")
     bs = int(max(1, min(block_size, w_batch.shape[0])))
-    return _batch_array(coeffs, w_batch, c, t_min, block_size=bs, **kw)
+    return _batch_array(coeffs, w_batch, c, t_min, weight_cap, block_size=bs, **kw)

@@ -25,6 +25,21 @@ layout's unanalysed entries) stay 0, so they stay out of the lattice.
 The embedding moves h to the paper's target (eq. 49) and u to expand(target): a
 target below r (a lattice point no u reaches) is replaced by the next one up.
 ``Params.lattice_floor = 0`` (the default) is the paper's lattice and changes nothing.
+
+A ceiling over the cells (``Params.lattice_ceiling`` U1 > 0, issues 12 and 15) is the
+other end: the distortion of an embedding goes mostly to a few patches whose relief
+is large (their coefficients 3-5 times the others', their relative cells as much
+wider; on the 1k-vertex zoo blob and on the igea two patches of seven spent 80% of
+the squared displacement). Above U1 the lattice's cells in u stop growing,
+
+    log|h| = log|u|                   for |u| <= U1 (the paper's lattice, unchanged),
+    log|h| = log U1 + (|u| - U1) / U1  above (cells of fixed width U1 L in u),
+
+and D_L weighs a vote by min(|h|, U1), the cell's width in u over L, as the paper
+weighs it by |u'| (the width of its relative cell): a coefficient above U1 is no
+more reliable than one at U1, and D_L's weights are flatter, which lowers its H0
+spread. The v model of H0 is the paper's (a uniform position within its cell in
+log|h|), and the saddlepoint tail takes the capped weights as they are.
 """
 
 from __future__ import annotations
@@ -38,7 +53,16 @@ import numpy as np
 from jaxmark.scheme.bands import band_masks, n_max_from
 from jaxmark.scheme.lattice import embed_coefficients, log_ratio
 
-__all__ = ["REF_FACTOR", "compand", "detector_coefficients", "embed_rule", "expand"]
+__all__ = [
+    "REF_FACTOR",
+    "compand",
+    "compand_ceiling",
+    "detector_coefficients",
+    "embed_rule",
+    "expand",
+    "expand_ceiling",
+    "weight_cap",
+]
 
 REF_FACTOR = 2.0
 """r / t_min: |h| >= r = 2 t_min, so |h (1 - c w)| >= t_min for every c <= 1/2."""
@@ -72,6 +96,38 @@ def expand(h, floor, ref):
     return jnp.where(h == 0.0, 0.0, jnp.where(h < 0.0, -u, u))
 
 
+LOG_H_MAX = 700.0
+"""|u| / U1 - 1 is clipped here, so that h stays finite (exp(700) ~ 1e304)."""
+
+
+@jax.jit
+def compand_ceiling(u, ceiling):
+    """h(u) of the ceiling (module docstring): u itself where |u| <= U1, sign(u) U1
+    exp(|u| / U1 - 1) above; exact zeros stay zero. Any shapes; float64."""
+    u = _f64(u)
+    c = _f64(ceiling)
+    a = jnp.abs(u)
+    h = jnp.where(a <= c, a, c * jnp.exp(jnp.minimum(a / c - 1.0, LOG_H_MAX)))
+    return jnp.where(u < 0.0, -h, h)
+
+
+@jax.jit
+def expand_ceiling(h, ceiling):
+    """The inverse of :func:`compand_ceiling`: h where |h| <= U1, sign(h) U1 (1 +
+    log(|h| / U1)) above."""
+    h = _f64(h)
+    c = _f64(ceiling)
+    a = jnp.abs(h)
+    u = jnp.where(a <= c, a, c * (1.0 + jnp.log(jnp.where(a > c, a, c) / c)))
+    return jnp.where(h < 0.0, -u, u)
+
+
+def weight_cap(params) -> float:
+    """The largest weight a vote of D_L takes (``params.lattice_ceiling``; inf without
+    a ceiling, the paper's weights |u'|)."""
+    return float(params.lattice_ceiling) if params.lattice_ceiling > 0 else float("inf")
+
+
 def _low_band(n_coef: int, params) -> np.ndarray:
     """(n_coef,) mask of the low band L_L: the floor applies to D_L's coefficients."""
     return band_masks(n_max_from(n_coef), params.n_low, params.n_high)[0]
@@ -79,11 +135,14 @@ def _low_band(n_coef: int, params) -> np.ndarray:
 
 def detector_coefficients(coeffs, params):
     """The coefficients the lattice and the detector see: those of the low band
-    companded when ``params.lattice_floor > 0``, the rest (and everything where the
-    floor is 0, the paper's lattice) as they are. Works on numpy and JAX arrays,
-    inside jit too (``params`` is static). The high band keeps the paper's lattice:
-    its coefficients are small and many, so a floor there would spend the distortion
-    on D_H, which decides nothing."""
+    companded when ``params.lattice_floor > 0`` or ``params.lattice_ceiling > 0``, the
+    rest (and everything without either, the paper's lattice) as they are. Works on
+    numpy and JAX arrays, inside jit too (``params`` is static). The high band keeps
+    the paper's lattice: its coefficients are small and many, so a floor there would
+    spend the distortion on D_H, which decides nothing."""
+    if params.lattice_ceiling > 0:
+        low = _low_band(jnp.shape(coeffs)[-1], params)
+        return jnp.where(low, compand_ceiling(coeffs, params.lattice_ceiling), _f64(coeffs))
     if not params.lattice_floor > 0:
         return coeffs
     low = _low_band(jnp.shape(coeffs)[-1], params)
@@ -104,7 +163,19 @@ def _embed_companded(u, w, c, t_min, floor, low):
     return jnp.where(low, t, t_paper), jnp.where(low, moved, moved_paper)
 
 
+@jax.jit
+def _embed_ceiling(u, w, c, t_min, ceiling, low):
+    h = compand_ceiling(u, ceiling)
+    t, moved = embed_coefficients(h, w, c, t_min)
+    t = jnp.where(moved, expand_ceiling(t, ceiling), u)
+    t_paper, moved_paper = embed_coefficients(u, w, c, t_min)
+    return jnp.where(low, t, t_paper), jnp.where(low, moved, moved_paper)
+
+
 def _lattice_rule(u, w, c, params):
+    if params.lattice_ceiling > 0:
+        low = _low_band(np.shape(u)[-1], params)
+        return _embed_ceiling(u, w, c, params.t_min, params.lattice_ceiling, low)
     if not params.lattice_floor > 0:
         return embed_coefficients(u, w, c, params.t_min)
     low = _low_band(np.shape(u)[-1], params)

@@ -136,11 +136,11 @@ def _band_stats(a, ratio, sel, c, mean, pfa_model):
 
 
 @functools.partial(jax.jit, static_argnames=("n_low", "n_high", "pfa_model"))
-def _detection_ratio(coeffs, w, c, t_min, mean, *, n_low, n_high, pfa_model):
+def _detection_ratio(coeffs, w, c, t_min, mean, cap, *, n_low, n_high, pfa_model):
     n_max = n_max_from(coeffs.shape[-1])
     low, high = band_masks(n_max, n_low, n_high)
     ratio, _, _, in_lattice = _residual_ratio(coeffs, w, c, t_min)
-    a = jnp.abs(_f64(coeffs))
+    a = jnp.minimum(jnp.abs(_f64(coeffs)), _f64(cap))
     ratio = jnp.broadcast_to(ratio, a.shape)
     in_lattice = jnp.broadcast_to(in_lattice, a.shape)
     cb = jnp.broadcast_to(_f64(c), a.shape)
@@ -155,7 +155,16 @@ def _detection_ratio(coeffs, w, c, t_min, mean, *, n_low, n_high, pfa_model):
 
 
 def detection_ratio(
-    coeffs, w, c, t_min, n_low: int, n_high: int, *, mean=0.5, pfa_model: str = "saddlepoint"
+    coeffs,
+    w,
+    c,
+    t_min,
+    n_low: int,
+    n_high: int,
+    *,
+    mean=0.5,
+    pfa_model: str = "saddlepoint",
+    weight_cap=float("inf"),
 ) -> DetectionStats:
     """D_L and D_H of eq. 59 with their H0 false-alarm probabilities.
 
@@ -175,6 +184,8 @@ def detection_ratio(
         bulk to far below 1e-300; the Gaussian overstates small Pfa: 1.2x to
         4x at 1e-3, by hundreds of decades near d = 1). ``"gaussian"``: the
         paper's CLT model Phi(-(d - mean) / sigma) (App. C, the behaviour before).
+      weight_cap: each vote's weight is min(|u'|, weight_cap) (inf: the paper's
+        |u'|; a lattice ceiling's U1, :func:`jaxmark.scheme.companding.weight_cap`).
 
     Returns:
       :class:`DetectionStats` of scalars. Empty band: d = nan, pfa = 1, count 0.
@@ -191,5 +202,6 @@ def detection_ratio(
     if pfa_model not in _PFA_MODELS:
         raise ValueError(f"pfa_model must be one of {_PFA_MODELS}, got {pfa_model!r}")
     return _detection_ratio(
-        coeffs, w, c, t_min, mean, n_low=int(n_low), n_high=int(n_high), pfa_model=pfa_model
-    )
+        coeffs, w, c, t_min, mean, weight_cap,
+        n_low=int(n_low), n_high=int(n_high), pfa_model=pfa_model,
+    )  # fmt: skip

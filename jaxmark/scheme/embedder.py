@@ -51,7 +51,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from jaxmark.mesh.geometry import vertex_areas
-from jaxmark.scheme.companding import detector_coefficients, embed_rule
+from jaxmark.scheme.companding import detector_coefficients, embed_rule, weight_cap
 from jaxmark.scheme.detection_ratio import detection_ratio
 from jaxmark.scheme.keys import watermark_sequence
 from jaxmark.scheme.tail import h0_v_moments
@@ -137,10 +137,10 @@ def h0_mean(params) -> float:
 
 def ratios(coeffs, w, params):
     """The detector's statistics for coefficients (K, n_coef) and watermarks (K, n_coef)
-    (companded first where ``params.lattice_floor`` > 0)."""
+    (companded first where ``params`` has a lattice floor or ceiling)."""
     return detection_ratio(
         detector_coefficients(coeffs, params), w, strengths(params), params.t_min,
-        params.n_low, params.n_high, mean=h0_mean(params),
+        params.n_low, params.n_high, mean=h0_mean(params), weight_cap=weight_cap(params),
     )  # fmt: skip
 
 

@@ -94,6 +94,11 @@ class Params:
             lattice; u0 > 0 compands every low-band coefficient so that its cell
             is never narrower than about 2 c u0 and t_min leaves none out
             (:mod:`jaxmark.scheme.companding`; needs strengths <= 0.5).
+        lattice_ceiling: U1, the widest cell of the lattice (in u, about 2 c U1), in
+            the units of the coefficients: 0 (the default) is the paper's relative
+            lattice; U1 > 0 compands every low-band coefficient above U1 so that its
+            cell stops growing with |u| there, and caps D_L's weights at U1
+            (:mod:`jaxmark.scheme.companding`). Not with ``lattice_floor``.
         high_band: embed the high set L_H too (the paper's D_H). False aims the
             embedding at the low set only, which ``detect`` decides on: D_H is then
             at chance, and the distortion the high set cost (18-27% of the MRMS on
@@ -135,6 +140,7 @@ class Params:
     detector: str = "ratio"
     reliability_noise: float | None = None
     lattice_floor: float = 0.0
+    lattice_ceiling: float = 0.0
     high_band: bool = True
     compensation: float = 1.0
 
@@ -183,6 +189,17 @@ class Params:
                 bad("lattice_floor", f"needs strengths <= 0.5 (the largest is {top:g})")
             if self.detector == "weighted":
                 bad("detector", "the weighted detector needs the paper's lattice (lattice_floor=0)")
+        if not (math.isfinite(self.lattice_ceiling) and self.lattice_ceiling >= 0):
+            bad("lattice_ceiling", "must be a finite number >= 0")
+        if self.lattice_ceiling > 0:
+            if self.lattice_floor > 0:
+                bad("lattice_ceiling", "a ceiling and a floor together are not supported")
+            if not self.lattice_ceiling > self.t_min:
+                bad("lattice_ceiling", f"must exceed t_min ({self.t_min:g})")
+            if self.compensation != 1.0:
+                bad("lattice_ceiling", "distortion compensation with a ceiling is not supported")
+            if self.detector == "weighted":
+                bad("detector", "the weighted detector needs lattice_ceiling=0")
         if not isinstance(self.high_band, bool):
             bad("high_band", "must be True or False")
         if not 0.0 < self.compensation <= 1.0:

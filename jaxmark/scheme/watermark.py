@@ -25,7 +25,7 @@ import numpy as np
 from jaxmark.mesh.mesh_type import Mesh
 from jaxmark.scheme.analysis import Analyzer
 from jaxmark.scheme.bands import band_masks
-from jaxmark.scheme.companding import detector_coefficients
+from jaxmark.scheme.companding import detector_coefficients, weight_cap
 from jaxmark.scheme.detection_ratio import quantization_residuals
 from jaxmark.scheme.embedder import EmbedTrace, closed_loop, ratios, strengths, watermarks
 from jaxmark.scheme.keys import KeyStreams, key_streams
@@ -151,7 +151,11 @@ def detection_from_coeffs(coeffs, patch_ids, streams, params: Params) -> Detecti
     low, _ = band_masks(params.n_high, params.n_low, params.n_high)
     s_low = in_lattice & low[None, :]
     thr = (
-        float(threshold_for_pfa_saddlepoint(params.pfa, np.abs(h), s_low, c[None, :]))
+        float(
+            threshold_for_pfa_saddlepoint(
+                params.pfa, np.minimum(np.abs(h), weight_cap(params)), s_low, c[None, :]
+            )
+        )
         if s_low.any()
         else math.nan
     )

@@ -145,6 +145,11 @@ def require_smoothed_analysis(params) -> None:
             "the tuner models the paper's lattice only; "
             f"Params(lattice_floor={params.lattice_floor!r}) is not supported yet"
         )
+    if params.lattice_ceiling > 0:
+        raise ValueError(
+            "the tuner models the paper's lattice only; "
+            f"Params(lattice_ceiling={params.lattice_ceiling!r}) is not supported yet"
+        )
 
 
 @jax.tree_util.register_pytree_node_class
