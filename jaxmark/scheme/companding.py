@@ -39,7 +39,10 @@ and D_L weighs a vote by min(|h|, U1), the cell's width in u over L, as the pape
 weighs it by |u'| (the width of its relative cell): a coefficient above U1 is no
 more reliable than one at U1, and D_L's weights are flatter, which lowers its H0
 spread. The v model of H0 is the paper's (a uniform position within its cell in
-log|h|), and the saddlepoint tail takes the capped weights as they are.
+log|h|), and the saddlepoint tail takes the capped weights as they are. With a floor
+too the ceiling applies to the floor's h, at H1 = h(U1): the floor's h is linear in
+|u| far above u0, so the cells are again about fixed in u above U1, and the weights
+(the floor's |h|) are capped at H1.
 """
 
 from __future__ import annotations
@@ -123,9 +126,15 @@ def expand_ceiling(h, ceiling):
 
 
 def weight_cap(params) -> float:
-    """The largest weight a vote of D_L takes (``params.lattice_ceiling``; inf without
-    a ceiling, the paper's weights |u'|)."""
-    return float(params.lattice_ceiling) if params.lattice_ceiling > 0 else float("inf")
+    """The largest weight a vote of D_L takes, in the lattice's h: U1
+    (``params.lattice_ceiling``), or h(U1) of the floor's compander where there is a
+    floor too; inf without a ceiling (the paper's weights |u'|, or the floor's |h|)."""
+    if not params.lattice_ceiling > 0:
+        return float("inf")
+    if params.lattice_floor > 0:
+        ref = REF_FACTOR * params.t_min
+        return float(compand(params.lattice_ceiling, params.lattice_floor, ref))
+    return float(params.lattice_ceiling)
 
 
 def _low_band(n_coef: int, params) -> np.ndarray:
@@ -140,24 +149,28 @@ def detector_coefficients(coeffs, params):
     numpy and JAX arrays, inside jit too (``params`` is static). The high band keeps
     the paper's lattice: its coefficients are small and many, so a floor there would
     spend the distortion on D_H, which decides nothing."""
-    if params.lattice_ceiling > 0:
-        low = _low_band(jnp.shape(coeffs)[-1], params)
-        return jnp.where(low, compand_ceiling(coeffs, params.lattice_ceiling), _f64(coeffs))
-    if not params.lattice_floor > 0:
+    floor, ceiling = params.lattice_floor > 0, params.lattice_ceiling > 0
+    if not (floor or ceiling):
         return coeffs
     low = _low_band(jnp.shape(coeffs)[-1], params)
-    h = compand(coeffs, params.lattice_floor, REF_FACTOR * params.t_min)
+    h = compand(coeffs, params.lattice_floor, REF_FACTOR * params.t_min) if floor else coeffs
+    if ceiling:
+        h = compand_ceiling(h, weight_cap(params))
     return jnp.where(low, h, _f64(coeffs))
 
 
-@jax.jit
-def _embed_companded(u, w, c, t_min, floor, low):
+@functools.partial(jax.jit, static_argnames=("capped",))
+def _embed_companded(u, w, c, t_min, floor, low, cap, capped):
     ref = REF_FACTOR * _f64(t_min)
     h = compand(u, floor, ref)
+    if capped:  # the ceiling, in the floor's h (cap = h(U1) > r)
+        h = compand_ceiling(h, cap)
     t, moved = embed_coefficients(h, w, c, t_min)
     # A lattice point below r is reached by no u: take the next one up (one cell).
     c = _f64(c)
     t = jnp.where(moved & (jnp.abs(t) < ref), t * (1.0 + c) / (1.0 - c), t)
+    if capped:
+        t = expand_ceiling(t, cap)
     t = jnp.where(moved, expand(t, floor, ref), u)
     t_paper, moved_paper = embed_coefficients(u, w, c, t_min)
     return jnp.where(low, t, t_paper), jnp.where(low, moved, moved_paper)
@@ -173,13 +186,14 @@ def _embed_ceiling(u, w, c, t_min, ceiling, low):
 
 
 def _lattice_rule(u, w, c, params):
-    if params.lattice_ceiling > 0:
-        low = _low_band(np.shape(u)[-1], params)
-        return _embed_ceiling(u, w, c, params.t_min, params.lattice_ceiling, low)
-    if not params.lattice_floor > 0:
+    floor, ceiling = params.lattice_floor > 0, params.lattice_ceiling > 0
+    if not (floor or ceiling):
         return embed_coefficients(u, w, c, params.t_min)
     low = _low_band(np.shape(u)[-1], params)
-    return _embed_companded(u, w, c, params.t_min, params.lattice_floor, low)
+    if not floor:
+        return _embed_ceiling(u, w, c, params.t_min, params.lattice_ceiling, low)
+    cap = weight_cap(params) if ceiling else 1.0
+    return _embed_companded(u, w, c, params.t_min, params.lattice_floor, low, cap, capped=ceiling)
 
 
 @functools.partial(jax.jit, static_argnames=("floor",))

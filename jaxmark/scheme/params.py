@@ -98,7 +98,8 @@ class Params:
             the units of the coefficients: 0 (the default) is the paper's relative
             lattice; U1 > 0 compands every low-band coefficient above U1 so that its
             cell stops growing with |u| there, and caps D_L's weights at U1
-            (:mod:`jaxmark.scheme.companding`). Not with ``lattice_floor``.
+            (:mod:`jaxmark.scheme.companding`). With ``lattice_floor`` too it must exceed
+            u0, and caps the floor's cells above U1.
         high_band: embed the high set L_H too (the paper's D_H). False aims the
             embedding at the low set only, which ``detect`` decides on: D_H is then
             at chance, and the distortion the high set cost (18-27% of the MRMS on
@@ -192,8 +193,8 @@ class Params:
         if not (math.isfinite(self.lattice_ceiling) and self.lattice_ceiling >= 0):
             bad("lattice_ceiling", "must be a finite number >= 0")
         if self.lattice_ceiling > 0:
-            if self.lattice_floor > 0:
-                bad("lattice_ceiling", "a ceiling and a floor together are not supported")
+            if self.lattice_floor > 0 and not self.lattice_ceiling > self.lattice_floor:
+                bad("lattice_ceiling", f"must exceed lattice_floor ({self.lattice_floor:g})")
             if not self.lattice_ceiling > self.t_min:
                 bad("lattice_ceiling", f"must exceed t_min ({self.t_min:g})")
             if self.compensation != 1.0:

@@ -116,6 +116,7 @@ def test_h0_of_the_capped_detector_is_the_stated_one():
     [
         ({"lattice_ceiling": -1.0}, "lattice_ceiling"),
         ({"lattice_ceiling": 0.01, "lattice_floor": 0.02}, "lattice_ceiling"),
+        ({"lattice_ceiling": 0.02, "lattice_floor": 0.02}, "lattice_ceiling"),
         ({"lattice_ceiling": 1e-4}, "lattice_ceiling"),
         ({"lattice_ceiling": 0.01, "compensation": 0.8}, "lattice_ceiling"),
         ({"lattice_ceiling": 0.01, "detector": "weighted"}, "detector"),
@@ -144,3 +145,31 @@ def test_embedding_with_the_ceiling_costs_less_distortion_and_is_detected():
     assert metrics.mrms(v, f, np.asarray(marked.vertices), f) <= 1.5e-4
     again = jaxmark.embed(mesh, "bench key 8", p)
     np.testing.assert_array_equal(np.asarray(again.vertices), np.asarray(marked.vertices))
+
+
+def test_floor_and_ceiling_together():
+    """With a floor u0 and a ceiling U1 > u0 the cells are the floor's below U1 (the
+    floor alone gives the same targets there) and about U1 L wide above it; the targets'
+    D_L is 1 and the weights are the floor's |h| capped at h(U1)."""
+    u0 = 0.004
+    both = jaxmark.Params(lattice_floor=u0, lattice_ceiling=U1, strength=C)
+    floor = both.replace(lattice_ceiling=0.0)
+    u, w = _layout(7)
+    t, moved = (np.asarray(a) for a in cp.embed_rule(u, w, strengths(both), both))
+    assert float(ratios(t, w, both).d_low) == pytest.approx(1.0, abs=1e-12)
+    tf, _ = (np.asarray(a) for a in cp.embed_rule(u, w, strengths(floor), floor))
+    low = band_masks(12, 5, 12)[0]
+    small = low[None, :] & moved & (np.abs(u) < 0.5 * U1) & (np.abs(tf) < 0.5 * U1)
+    assert small.sum() > 10
+    np.testing.assert_allclose(t[small], tf[small], rtol=1e-12, atol=1e-15)
+    big = low[None, :] & moved & (np.abs(u) > 3 * U1)
+    assert big.sum() > 10
+    L = np.log1p(C) - np.log1p(-C)
+    assert np.max(np.abs(t - u)[big]) <= 0.5 * U1 * L * 1.05
+    assert np.max(np.abs(tf - u)[big]) > U1 * L
+    cap = cp.weight_cap(both)
+    assert cap == pytest.approx(float(cp.compand(U1, u0, cp.REF_FACTOR * both.t_min)))
+    h = np.asarray(cp.detector_coefficients(u, both))
+    hf = np.asarray(cp.detector_coefficients(u, floor))
+    keep = low[None, :] & (np.abs(hf) <= cap)
+    np.testing.assert_allclose(h[keep], hf[keep], rtol=1e-14)
