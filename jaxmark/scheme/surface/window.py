@@ -146,6 +146,8 @@ def _window_steps(x1, sq, log_area, cen, csq, nrm, idx, n, c0, point, r, s, reac
     mask_d = jnp.sum(c0 * c0, axis=1)[:, None]
     reach2 = (reach * reach)[:, None]
 
+    b = c0.shape[0]
+
     def sums(c):
         cc = jnp.sum(c * c, axis=1)[:, None]
 
@@ -153,10 +155,12 @@ def _window_steps(x1, sq, log_area, cen, csq, nrm, idx, n, c0, point, r, s, reac
             i = idx[j]
             inside = csq[i][None] + mask_d - 2.0 * c0 @ cen[i].T <= reach2  # (B, F)
             d2 = sq[i][None] + cc - 2.0 * c @ x1[i][:, :3].T  # (B, P)
-            g = jnp.exp(log_area[i][None] - d2 * inv[:, None])  # Gaussian x area weight
-            w = jnp.where(jnp.repeat(inside, 7, axis=1), g, 0.0)
-            per_face = w.reshape(w.shape[0], -1, 7).sum(axis=2)  # (B, F)
-            return acc + jnp.concatenate([w @ x1[i], per_face @ nrm[i]], axis=1)
+            # Gaussian x area weight; a face beyond the reach gets exp(-inf) = 0 exactly
+            # (the same values as masking after the exp, one pass fewer over (B, P)).
+            e = (log_area[i][None] - d2 * inv[:, None]).reshape(b, -1, 7)
+            w = jnp.exp(e + jnp.where(inside, 0.0, -jnp.inf)[:, :, None])  # (B, F, 7)
+            per_face = w.sum(axis=2)  # (B, F)
+            return acc + jnp.concatenate([w.reshape(b, -1) @ x1[i], per_face @ nrm[i]], axis=1)
 
         return jax.lax.fori_loop(0, n, body, jnp.zeros((c.shape[0], 7)))
 
