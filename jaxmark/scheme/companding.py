@@ -42,7 +42,10 @@ spread. The v model of H0 is the paper's (a uniform position within its cell in
 log|h|), and the saddlepoint tail takes the capped weights as they are. With a floor
 too the ceiling applies to the floor's h, at H1 = h(U1): the floor's h is linear in
 |u| far above u0, so the cells are again about fixed in u above U1, and the weights
-(the floor's |h|) are capped at H1.
+(the floor's |h|) are capped at H1. Measured (``docs/design.md``, "A ceiling over the
+lattice's cells"): U1 = 0.01 bounds the zoo's MRMS at 1.7e-4 at c = 0.01 (5.7e-4 without
+it); at equal distortion it loses to the floor under attack on the bunny, the fandisk
+and igea, so it is an option for meshes whose relief concentrates the distortion.
 """
 
 from __future__ import annotations
