@@ -28,18 +28,19 @@ target below r (a lattice point no u reaches) is replaced by the next one up.
 
 A ceiling over the cells (``Params.lattice_ceiling`` U1 > 0, issues 12 and 15) is the
 other end: the distortion of an embedding goes mostly to a few patches whose relief
-is large (their coefficients 3-5 times the others', their relative cells as much
-wider; on the 1k-vertex zoo blob and on the igea two patches of seven spent 80% of
-the squared displacement). Above U1 the lattice's cells in u stop growing,
+is large (on the 1k-vertex zoo blob one patch, its low-band rms 3.6e-2 against the
+others' 2e-3 to 1e-2, took 2.14e-3 of a 2.16e-3 rms first step; on the igea two
+patches of seven about 80% of its square). Above U1 the lattice's cells in u stop growing,
 
     log|h| = log|u|                   for |u| <= U1 (the paper's lattice, unchanged),
     log|h| = log U1 + (|u| - U1) / U1  above (cells of fixed width U1 L in u),
 
 and D_L weighs a vote by min(|h|, U1), the cell's width in u over L, as the paper
 weighs it by |u'| (the width of its relative cell): a coefficient above U1 is no
-more reliable than one at U1, and D_L's weights are flatter, which lowers its H0
-spread. The v model of H0 is the paper's (a uniform position within its cell in
-log|h|), and the saddlepoint tail takes the capped weights as they are. With a floor
+more reliable than one at U1, and D_L's weights are flatter (the zoo's wrong keys:
+sd of D_L 0.040-0.054 against 0.049-0.074 without). The v model of H0 is the paper's
+(a uniform position within its cell in log|h|), and the saddlepoint tail takes the
+capped weights as they are. With a floor
 too the ceiling applies to the floor's h, at H1 = h(U1): the floor's h is linear in
 |u| far above u0, so the cells are again about fixed in u above U1, and the weights
 (the floor's |h|) are capped at H1. Measured (``docs/design.md``, "A ceiling over the
@@ -162,41 +163,38 @@ def detector_coefficients(coeffs, params):
     return jnp.where(low, h, _f64(coeffs))
 
 
-@functools.partial(jax.jit, static_argnames=("capped",))
-def _embed_companded(u, w, c, t_min, floor, low, cap, capped):
+@functools.partial(jax.jit, static_argnames=("floored", "capped"))
+def _embed_companded(u, w, c, t_min, floor, low, cap, floored, capped):
+    """The low band's targets through the compander: the floor's h (``floored``), then
+    the ceiling at ``cap`` (``capped``: U1 alone, or h(U1) in the floor's h); the paper's
+    eq. 49 on the lattice of h, and back to u. The other bands keep eq. 49 on u."""
     ref = REF_FACTOR * _f64(t_min)
-    h = compand(u, floor, ref)
-    if capped:  # the ceiling, in the floor's h (cap = h(U1) > r)
+    h = compand(u, floor, ref) if floored else _f64(u)
+    if capped:
         h = compand_ceiling(h, cap)
     t, moved = embed_coefficients(h, w, c, t_min)
-    # A lattice point below r is reached by no u: take the next one up (one cell).
     c = _f64(c)
-    t = jnp.where(moved & (jnp.abs(t) < ref), t * (1.0 + c) / (1.0 - c), t)
+    if floored:
+        # A lattice point below r is reached by no u: take the next one up (one cell).
+        t = jnp.where(moved & (jnp.abs(t) < ref), t * (1.0 + c) / (1.0 - c), t)
     if capped:
         t = expand_ceiling(t, cap)
-    t = jnp.where(moved, expand(t, floor, ref), u)
-    t_paper, moved_paper = embed_coefficients(u, w, c, t_min)
-    return jnp.where(low, t, t_paper), jnp.where(low, moved, moved_paper)
-
-
-@jax.jit
-def _embed_ceiling(u, w, c, t_min, ceiling, low):
-    h = compand_ceiling(u, ceiling)
-    t, moved = embed_coefficients(h, w, c, t_min)
-    t = jnp.where(moved, expand_ceiling(t, ceiling), u)
+    if floored:
+        t = expand(t, floor, ref)
+    t = jnp.where(moved, t, u)
     t_paper, moved_paper = embed_coefficients(u, w, c, t_min)
     return jnp.where(low, t, t_paper), jnp.where(low, moved, moved_paper)
 
 
 def _lattice_rule(u, w, c, params):
-    floor, ceiling = params.lattice_floor > 0, params.lattice_ceiling > 0
-    if not (floor or ceiling):
+    floored, capped = params.lattice_floor > 0, params.lattice_ceiling > 0
+    if not (floored or capped):
         return embed_coefficients(u, w, c, params.t_min)
     low = _low_band(np.shape(u)[-1], params)
-    if not floor:
-        return _embed_ceiling(u, w, c, params.t_min, params.lattice_ceiling, low)
-    cap = weight_cap(params) if ceiling else 1.0
-    return _embed_companded(u, w, c, params.t_min, params.lattice_floor, low, cap, capped=ceiling)
+    cap = weight_cap(params) if capped else 1.0
+    return _embed_companded(
+        u, w, c, params.t_min, params.lattice_floor, low, cap, floored=floored, capped=capped
+    )
 
 
 @functools.partial(jax.jit, static_argnames=("floor",))
