@@ -148,6 +148,7 @@ def main(argv=None) -> int:
     ap.add_argument("--lattice-ceiling", type=float, default=0.0, help="Params.lattice_ceiling U1")
     ap.add_argument("--no-high-band", action="store_true", help="Params(high_band=False)")
     ap.add_argument("--compensation", type=float, default=1.0, help="Params.compensation alpha")
+    ap.add_argument("--layout-forks", type=int, default=0, help="Params.layout_forks")
     ap.add_argument("--trials", type=int, default=10)
     ap.add_argument("--wrong-keys", type=int, default=10)
     ap.add_argument("--h0-sequences", type=int, default=1000)
@@ -193,6 +194,7 @@ def main(argv=None) -> int:
             lattice_ceiling=args.lattice_ceiling,
             high_band=not args.no_high_band,
             compensation=args.compensation,
+            layout_forks=args.layout_forks,
             **table_c,
         ),
         wrong_keys=args.wrong_keys,

@@ -253,6 +253,12 @@ def build_parser() -> argparse.ArgumentParser:
             "lattice); the distortion the patches of large relief cost is cut",
         )  # fmt: skip
         p.add_argument(
+            "--layout-forks", type=int, metavar="F",
+            help="detection also tries the F layout decisions nearest their thresholds "
+            "the other way, one at a time, and reports the best layout with its Pfa "
+            "times the layouts tried (surface analysis; default 0: one layout)",
+        )  # fmt: skip
+        p.add_argument(
             "--no-high-band", action="store_true",
             help="embed the low band only (the one detection decides on): D_H is then at "
             "chance, and the distortion the high band cost is saved",

@@ -43,6 +43,7 @@ def params_from(args):
                        ("n_low", "n_low"), ("n_high", "n_high"),
                        ("analysis", "analysis"), ("lattice_floor", "lattice_floor"),
                        ("lattice_ceiling", "lattice_ceiling"),
+                       ("layout_forks", "layout_forks"),
                        ("compensation", "compensation")):  # fmt: skip
         value = getattr(args, name, None)
         if value is not None:

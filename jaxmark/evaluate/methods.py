@@ -53,6 +53,7 @@ from jaxmark.scheme.embedder import ratios, strengths
 from jaxmark.scheme.h0_sequences import random_watermarks
 from jaxmark.scheme.keys import key_streams
 from jaxmark.scheme.params import Params
+from jaxmark.scheme.surface import fork_analyses
 
 __all__ = [
     "DEFAULT_METHOD",
@@ -267,6 +268,10 @@ class SpheroidalMethod:
     def _detect(self, prepared: _Prepared, streams):
         if prepared.analyzer is None:
             raise prepared.prepared
+        if self.params.layout_forks:  # the evidence: every layout tried
+            analyses = fork_analyses(prepared.analyzer, prepared.x, streams, self.params,
+                                     prepared.prepared)  # fmt: skip
+            return analyses, scheme.forked_detection(analyses, streams, self.params)
         a = prepared.analyzer.analyze(prepared.x, streams, require_all=False,
                                       prepared=prepared.prepared, with_maps=False)  # fmt: skip
         return a, scheme.detection_from_coeffs(a.coeffs, a.patch_ids, streams, self.params)
@@ -297,6 +302,8 @@ class SpheroidalMethod:
 
     def score(self, outcome, n, seed):
         a, p = outcome.evidence, self.params
+        if isinstance(a, list):
+            return self._score_forks(a, n, seed)
         extra = {"n_patches": 0 if a is None else len(a.patch_ids)}
         if a is None or n == 0:
             return np.zeros(0), np.zeros(0), extra
@@ -306,6 +313,37 @@ class SpheroidalMethod:
             h, rw, strengths(p), p.t_min, p.n_low, p.n_high, weight_cap=weight_cap(p)
         )
         return np.asarray(d), batch_log10_pfa(a.coeffs, rw, p), extra
+
+    def _score_forks(self, analyses, n, seed):
+        """H0 sequences against a forked detection, as ``detect`` judges it: each
+        sequence gives every distinct patch (candidate, radius) of the layouts one
+        random row, each layout's D_L uses its patches' rows, and the sequence's D_L is
+        the largest over the layouts, its log10 Pfa that layout's plus log10 M."""
+        p = self.params
+        extra = {"n_patches": len(analyses[0].patch_ids), "n_layouts": len(analyses)}
+        if n == 0:
+            return np.zeros(0), np.zeros(0), extra
+        union: dict = {}
+        for a in analyses:
+            for key in zip(a.patch_ids.tolist(), a.radii.tolist(), strict=True):
+                union.setdefault(key, len(union))
+        rw = random_watermarks(raw_key(seed), n, len(union), p.n_high).materialize(0, n)
+        best_d = np.full(n, -np.inf)
+        best_lp = np.zeros(n)
+        for a in analyses:
+            rows = [union[k] for k in zip(a.patch_ids.tolist(), a.radii.tolist(), strict=True)]
+            w = np.asarray(rw)[:, rows]
+            h = detector_coefficients(a.coeffs, p)
+            d, _ = batch_detection_ratio(
+                h, w, strengths(p), p.t_min, p.n_low, p.n_high, weight_cap=weight_cap(p)
+            )
+            d = np.nan_to_num(np.asarray(d), nan=-np.inf)
+            lp = np.asarray(jax.vmap(lambda s, c=a.coeffs: ratios(c, s, p).log10_pfa_low)(w))
+            take = d > best_d
+            best_d = np.where(take, d, best_d)
+            best_lp = np.where(take, lp, best_lp)
+        lm = np.log10(len(analyses))
+        return best_d, np.minimum(0.0, best_lp + lm), extra
 
 
 # ---------------------------------------------------------------------------

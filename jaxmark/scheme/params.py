@@ -112,6 +112,13 @@ class Params:
             cell: the no-attack D_L is below 1, and more of the cell is margin for
             the attack (:func:`jaxmark.scheme.companding.embed_rule`). The detector
             is unchanged.
+        layout_forks: with ``analysis="surface"``, how many of the layout's marginal
+            accept/reject decisions (a candidate whose fold share, window coherence,
+            incidence or separation lies near its threshold) ``detect`` also tries the
+            other way, one at a time, each a layout of its own; it reports the best
+            layout's D_L with its false-alarm probability multiplied by the number of
+            layouts tried (:mod:`jaxmark.scheme.surface.forks`). 0 (the default) is
+            one layout, bit for bit as before. Embedding is unchanged.
     """
 
     n_patches: int = 7
@@ -144,6 +151,7 @@ class Params:
     lattice_ceiling: float = 0.0
     high_band: bool = True
     compensation: float = 1.0
+    layout_forks: int = 0
 
     def __post_init__(self):
         def bad(name, why):
@@ -205,6 +213,10 @@ class Params:
             bad("high_band", "must be True or False")
         if not 0.0 < self.compensation <= 1.0:
             bad("compensation", "must lie in (0, 1]")
+        if not (isinstance(self.layout_forks, int) and 0 <= self.layout_forks <= 16):
+            bad("layout_forks", "must be an integer from 0 to 16")
+        if self.layout_forks and self.analysis != "surface":
+            bad("layout_forks", "layout forks need analysis='surface'")
         if self.n_candidates < self.n_patches:
             bad("n_candidates", "must be >= n_patches")
         if self.min_patches is not None and not (

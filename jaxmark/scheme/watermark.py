@@ -14,6 +14,7 @@ False
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import math
 from collections import OrderedDict
@@ -52,6 +53,10 @@ class Detection:
         watermarked: pfa_low <= params.pfa (equivalently d_low >= threshold_low).
         n_low, n_high: coefficients in S_L and S_H (eq. 62).
         n_patches: patches placed on the mesh.
+        n_layouts: the layouts the detection tried (``Params.layout_forks``; 1 for
+            one layout). With more, the fields are the best layout's (largest D_L),
+            its false-alarm probabilities multiplied by n_layouts (the union bound)
+            and its threshold the one for ``params.pfa / n_layouts``.
     """
 
     d_low: float
@@ -67,6 +72,7 @@ class Detection:
     n_low: int
     n_high: int
     n_patches: int
+    n_layouts: int = 1
 
     def as_dict(self) -> dict:
         return {k: getattr(self, k) for k in self.__dataclass_fields__}
@@ -179,12 +185,41 @@ def detection_from_coeffs(coeffs, patch_ids, streams, params: Params) -> Detecti
     )
 
 
+def forked_detection(analyses, streams, params: Params) -> Detection:
+    """The verdict over several layouts of one suspect (:mod:`jaxmark.scheme.surface.forks`):
+    the layout with the largest D_L, its false-alarm probabilities times the number of
+    layouts M (capped at 1) and its threshold for ``params.pfa / M``."""
+    m = len(analyses)
+    if m == 1:
+        return detection_from_coeffs(analyses[0].coeffs, analyses[0].patch_ids, streams, params)
+    raw = [detection_from_coeffs(a.coeffs, a.patch_ids, streams, params) for a in analyses]
+    best = max(range(m), key=lambda i: -math.inf if math.isnan(raw[i].d_low) else raw[i].d_low)
+    a = analyses[best]
+    d = detection_from_coeffs(a.coeffs, a.patch_ids, streams, params.replace(pfa=params.pfa / m))
+    lm = math.log10(m)
+    lo, hi = min(0.0, d.log10_pfa_low + lm), min(0.0, d.log10_pfa_high + lm)
+    return dataclasses.replace(
+        d,
+        pfa_low=min(1.0, d.pfa_low * m),
+        pfa_high=min(1.0, d.pfa_high * m),
+        log10_pfa_low=lo,
+        log10_pfa_high=hi,
+        watermarked=bool(not math.isnan(d.d_low) and lo <= math.log10(params.pfa)),
+        n_layouts=m,
+    )
+
+
 def detect(mesh: Mesh, key, params: Params | None = None) -> Detection:
     """Blind detection: analyse ``mesh`` with ``key`` and test for the mark."""
     mesh = _check_mesh(mesh)
     params = Params() if params is None else params
     streams = _streams(key)
     analyzer = analyzer_for(mesh.n_vertices, mesh.faces, params)
+    if params.layout_forks:
+        from jaxmark.scheme.surface.forks import fork_analyses
+
+        x = np.array(mesh.vertices[analyzer.vertices])
+        return forked_detection(fork_analyses(analyzer, x, streams, params), streams, params)
     weighted = params.detector == "weighted"
     a = analyzer.analyze(
         np.array(mesh.vertices[analyzer.vertices]), streams, require_all=False, with_maps=weighted
@@ -203,4 +238,5 @@ __all__ = [
     "detect",
     "detection_from_coeffs",
     "embed",
+    "forked_detection",
 ]

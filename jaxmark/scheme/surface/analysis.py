@@ -40,6 +40,12 @@ from jaxmark.scheme.keys import full_layout
 from jaxmark.scheme.params import Params
 from jaxmark.scheme.sampling import FramedMap, analysed_indices
 from jaxmark.scheme.surface.charts import patch_faces
+from jaxmark.scheme.surface.forks import (
+    acceptance_margin,
+    fold_margin,
+    rejection_margin,
+    separation_margin,
+)
 from jaxmark.scheme.surface.frame_derivative import frame_jacobian, padded_corners
 from jaxmark.scheme.surface.layout import (
     PatchFrame,
@@ -175,7 +181,7 @@ class SurfaceAnalyzer:
         return Prepared(frame=frame, normalized=y, surface=surface,
                         jacobi=(lam, phi, u), covariance=cov)  # fmt: skip
 
-    def _place(self, surface, cand, dirs, unit):
+    def _place(self, surface, cand, dirs, unit, flips=frozenset(), decisions=None, cache=None):
         """Try the candidates in order, each at the largest scale of ``PATCH_SCALES``
         where it can be placed, keeps ``min_centre_separation (r + r')`` from every
         accepted patch and stays off the open boundary; the accepted patches (at
@@ -193,16 +199,31 @@ class SurfaceAnalyzer:
         Each candidate's scale is its own decision, so that an attack that flips one
         candidate's validity changes that patch (and at most the separation of later
         ones from it), not, as a scale shared by all patches did, the whole layout
-        (the bunny under Taubin 2: one flipped candidate moved all seven, D_L 0.46)."""
+        (the bunny under Taubin 2: one flipped candidate moved all seven, D_L 0.46).
+
+        ``flips``: (candidate, scale) pairs whose outcome is turned the other way (a
+        layout fork, :mod:`jaxmark.scheme.surface.forks`); ``decisions`` (a list, or
+        None) receives (candidate, scale, accepted, margin) for every pair tried, the
+        margin in units of :data:`~jaxmark.scheme.surface.forks.BANDS` (inf for a
+        decision no band covers). ``cache`` (a dict, or None) keeps the lines' crossings
+        and the windows' steps for the next layout of the same surface and key (they
+        do not depend on which patches were accepted)."""
         p = self.params
         patches = []
         edges = surface.vertices[self.boundary_edges]  # (E, 2, 3)
+        separation = [np.inf]  # the last centre test's separation margin
 
         def centre_test(c, r):
             """Why a centre c of radius r is skipped ("separation": too near an accepted
             patch; "boundary": its patch would reach the open boundary; "boundary
             band": within the margin band, skipped at every scale), or None. Tested
             before the patch's normal and curvature fit are computed."""
+            separation[0] = np.inf
+            for q in patches:
+                ratio = np.linalg.norm(c - q.frame.centre) / (
+                    p.min_centre_separation * (r + q.frame.radius)
+                )
+                separation[0] = min(separation[0], separation_margin(ratio))
             for q in patches:
                 if np.linalg.norm(c - q.frame.centre) < p.min_centre_separation * (
                     r + q.frame.radius
@@ -219,8 +240,9 @@ class SurfaceAnalyzer:
                     return "boundary band"
             return None
 
-        hits = {}  # candidate -> its line's crossings (the same at every scale)
-        steps = {}  # (candidate, scale) -> its window's centre steps
+        cache = {} if cache is None else cache
+        hits = cache.setdefault("hits", {})  # candidate -> its line's crossings (every scale)
+        steps = cache.setdefault("steps", {})  # (candidate, scale) -> its window's centre steps
         n_scales = len(PATCH_SCALES)
 
         def hits_of(j):
@@ -263,6 +285,8 @@ class SurfaceAnalyzer:
 
         for j in range(p.n_candidates):
             for k in range(n_scales):
+                report = {} if decisions is not None else None
+                separation[0] = np.inf
                 fr = place_frame(
                     surface,
                     cand.points[j],
@@ -273,12 +297,32 @@ class SurfaceAnalyzer:
                     hits_of(j),
                     centre_test,  # tested as soon as the centre is known
                     lambda j=j, k=k: steps_of(j, k),
+                    report,
                 )
                 if fr == "boundary band":
                     break
+                flip = (j, k) in flips
                 if isinstance(fr, str):
-                    continue
-                faces, _ = patch_faces(surface, fr, p.surface_fold_ratio)
+                    if decisions is not None:
+                        m = rejection_margin(fr, report, separation[0], p)
+                        decisions.append((j, k, False, m))
+                    if not flip:
+                        continue
+                    fr = place_frame(surface, cand.points[j], dirs[j], cand.references[j],
+                                     radius(j, k), p.min_coherence, hits_of(j), None,
+                                     lambda j=j, k=k: steps_of(j, k), None, True)  # fmt: skip
+                    if isinstance(fr, str):
+                        continue
+                    faces, _ = patch_faces(surface, fr, np.inf)
+                else:
+                    faces, fold = patch_faces(surface, fr, p.surface_fold_ratio)
+                    if decisions is not None:
+                        m = fold_margin(fold, p.surface_fold_ratio)
+                        if faces is not None:
+                            m = min(m, acceptance_margin(report, separation[0], p))
+                        decisions.append((j, k, faces is not None, m))
+                    if flip:
+                        faces = None if faces is not None else patch_faces(surface, fr, np.inf)[0]
                 if faces is not None:
                     patches.append(Patch(j, cand.points[j], dirs[j], cand.references[j], fr, faces))
                     break
@@ -287,7 +331,15 @@ class SurfaceAnalyzer:
         return patches
 
     def analyze(
-        self, x, streams, require_all: bool = True, prepared=None, with_maps: bool = True
+        self,
+        x,
+        streams,
+        require_all: bool = True,
+        prepared=None,
+        with_maps: bool = True,
+        flips=frozenset(),
+        decisions=None,
+        cache=None,
     ) -> SurfaceAnalysis:
         """Analyse positions x (len(self.vertices), 3) with the key's streams.
 
@@ -297,7 +349,11 @@ class SurfaceAnalyzer:
         that could be placed are used, each keeping its own watermark row.
         ``prepared`` (from :meth:`prepare` on the same x) lets many keys share
         the key-independent work; ``with_maps`` also computes each patch's
-        derivative map (the embedder's step needs it, detection not).
+        derivative map (the embedder's step needs it, detection not). ``flips`` and
+        ``decisions``: a layout fork's turned decisions, and a list that receives
+        every layout decision with its margin (:meth:`_place`); ``cache`` (a dict)
+        shares the layout's windows and the patches' coefficients between analyses of
+        the same positions and key.
         """
         p = self.params
         pr = self.prepare(x) if prepared is None else prepared
@@ -308,7 +364,7 @@ class SurfaceAnalyzer:
         # 1%) and which every vertex moves, so that the radii would move with them.
         unit = np.sqrt(4.0 / p.n_patches)
         dirs = line_directions(cand.points, pr.covariance)
-        patches = self._place(pr.surface, cand, dirs, unit)
+        patches = self._place(pr.surface, cand, dirs, unit, flips, decisions, cache)
         if len(patches) < (p.patches_needed if require_all else 1):
             raise PatchError(
                 f"only {len(patches)} of {p.n_patches} patches could be placed on this mesh "
@@ -316,8 +372,16 @@ class SurfaceAnalyzer:
                 "try fewer patches (--patches) or a mesh with more surface detail"
             )
         y = pr.normalized
+        done = {} if cache is None else cache.setdefault("coeffs", {})
+
+        def coefficients(q):
+            key = (q.candidate, q.frame.radius)
+            if key not in done:
+                done[key] = self.patch_coefficients(y, q.faces, q.frame)
+            return done[key]
+
         coeffs = full_layout(
-            [self.patch_coefficients(y, q.faces, q.frame) for q in patches],
+            [coefficients(q) for q in patches],
             self.rows,
             n_coefs(p.n_high),
         )

@@ -326,6 +326,8 @@ def place_frame(
     hits=None,
     centre_test=None,
     steps=None,
+    report=None,
+    lenient: bool = False,
 ):
     """Steps 2-6 of the module docstring for one candidate (its key point, the unit
     direction of its line, see :func:`line_directions`, and its reference): a
@@ -336,7 +338,12 @@ def place_frame(
     that a candidate the caller would reject costs no normal and no curvature fit.
     ``steps()``: the window's centre steps for this candidate and radius (one row
     of :meth:`Surface.window_steps`), asked for once the line has given a first
-    centre, when the caller evaluates windows in batches."""
+    centre, when the caller evaluates windows in batches. ``report`` (a dict, or
+    None) receives the smallest window coherence and incidence of the centre steps
+    (``"coherence"``, ``"incidence"``) once they are known; ``lenient`` skips the
+    coherence, incidence and centre tests (a layout fork that accepts a candidate
+    those rejected: :mod:`jaxmark.scheme.surface.forks`), still refusing a window that
+    is empty or cancels."""
     r = direction
     hits = surface.line_hits(point, r) if hits is None else hits
     c = line_start(point, r, reference, radius, hits)
@@ -348,13 +355,18 @@ def place_frame(
     else:
         row = steps()
     coh, cos_a, nus, centres = row
+    if report is not None:
+        report["coherence"] = float(np.min(coh[:CENTRE_STEPS]))
+        report["incidence"] = float(np.min(np.abs(cos_a[:CENTRE_STEPS])))
     for k in range(CENTRE_STEPS):
+        if lenient and coh[k] > 0 and np.isfinite(cos_a[k]):
+            continue
         if not (coh[k] >= min_coherence and np.isfinite(cos_a[k])):  # also empty or cancelling
             return "coherence"
         if abs(cos_a[k]) < MIN_INCIDENCE:
             return "grazing"
     coh, nu, c_next = float(coh[-1]), nus[-1], centres[-1]
-    if centre_test is not None:
+    if centre_test is not None and not lenient:
         reason = centre_test(c_next, radius)
         if reason is not None:
             return reason
