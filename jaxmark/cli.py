@@ -3,7 +3,7 @@
     jaxmark embed IN OUT --key KEY [--strength C] [--patches K] [--n-low NL] [--n-high NH]
         [--analysis smoothed|surface] [--lattice-floor U0] [--lattice-ceiling U1]
         [--no-high-band] [--compensation ALPHA]
-    jaxmark detect IN --key KEY [--json] [--timings]
+    jaxmark detect IN --key KEY [--json] [--timings] [--layout-forks F]
     jaxmark detect IN [IN ...] | DIR --key KEY   (one JSON line a suspect)
     jaxmark attack IN OUT NAME [--param name=value ...] --seed S
     jaxmark evaluate --meshes ... --attacks paper|liris|table3|NAME,... --trials N --wrong-keys M

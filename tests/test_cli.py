@@ -61,6 +61,22 @@ def test_embed_compensation(files, capsys):
     assert det["watermarked"] is True and 0.8 < det["d_low"] < 0.97
 
 
+def test_detect_layout_forks(files, capsys):
+    """--layout-forks reaches the detector (surface analysis): the JSON names the
+    layouts tried, and the marked file is found; with the smoothed analysis it is
+    refused in one line."""
+    d, src, out, keyfile = files
+    marked = d / "surface.ply"
+    argv = ["--key-file", str(keyfile), *SMALL, "--analysis", "surface"]
+    assert main(["embed", str(src), str(marked), *argv]) == 0
+    capsys.readouterr()
+    assert main(["detect", str(marked), "--json", *argv, "--layout-forks", "3"]) == 0
+    det = json.loads(capsys.readouterr().out)
+    assert det["watermarked"] is True and 1 <= det["n_layouts"] <= 4
+    assert main(["detect", str(out), "--key-file", str(keyfile), "--layout-forks", "3"]) == 2
+    assert "layout_forks" in capsys.readouterr().err
+
+
 def test_key_never_printed(files, capsys):
     d, src, out, keyfile = files
     main(["detect", str(out), "--key-file", str(keyfile), *SMALL])

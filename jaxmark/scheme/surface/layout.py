@@ -379,6 +379,8 @@ def place_frame(
     e1 = t / np.linalg.norm(t)
     e2 = np.cross(nu, e1)
     k, fit = surface.curvature(c_next, e1, e2, nu, CURVATURE_REACH * radius)
+    if not np.isfinite(k):  # a degenerate fit (a window the tests above would reject)
+        return "curvature"
     win = surface.ball(c, window_reach(radius))
     return PatchFrame(c_next, e1, e2, nu, k, float(radius), face, coh, (near, win, fit))
 
