@@ -21,6 +21,9 @@ x1 = np.array(xv[an1.vertices])
 a1 = an1.analyze(x1, st, require_all=False, with_maps=False, decisions=dec)
 print("attacked layout", list(zip(a1.patch_ids, np.round(a1.radii, 3))), detection_from_coeffs(a1.coeffs, a1.patch_ids, st, p).d_low)
 print("attacked decisions", [(j, kk, acc, round(mm, 2)) for j, kk, acc, mm in dec])
-for jk in marginal(dec, 8):
+for jk in marginal(dec, 12):
     a = an1.analyze(x1, st, require_all=False, with_maps=False, flips=frozenset([jk]))
     print(" fork", jk, list(zip(a.patch_ids, np.round(a.radii, 3))), round(detection_from_coeffs(a.coeffs, a.patch_ids, st, p).d_low, 4))
+print("decisions: attacked %d (%d with margin < 1), marked %d (%d with margin < 1)" % (
+    len(dec), sum(m < 1 for *_, m in dec), len(dec0), sum(m < 1 for *_, m in dec0)))
+print("rank of (3, 3) among the attacked layout's marginal decisions:", marginal(dec, 100).index((3, 3)) + 1 if (3, 3) in marginal(dec, 100) else None)
