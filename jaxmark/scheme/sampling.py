@@ -59,6 +59,29 @@ RULE_POINTS = np.array(
 RULE_WEIGHTS = np.array([9 / 40, _WA, _WA, _WA, _WB, _WB, _WB])
 
 
+def sub_triangles(level: int) -> np.ndarray:
+    """(4^level, 3, 3): barycentric coordinates B[s, j] of corner j of sub-triangle s
+    of a triangle's ``level``-fold midpoint subdivision (corner j = sum_i B[s, j, i] x_i)."""
+    b = np.eye(3)[None]
+    for _ in range(level):
+        a, c, d = b[:, 0], b[:, 1], b[:, 2]
+        ac, cd, da = (a + c) / 2, (c + d) / 2, (d + a) / 2
+        b = np.concatenate(
+            [np.stack(t, 1) for t in ((a, ac, da), (ac, c, cd), (da, cd, d), (ac, cd, da))]
+        )
+    return b
+
+
+def composite_rule(level: int) -> tuple[np.ndarray, np.ndarray]:
+    """(points (7 4^level, 3), weights) of the 7-point rule applied to each sub-triangle
+    of the ``level``-fold midpoint subdivision, as one rule on the whole triangle
+    (barycentric points; the weights sum to 1)."""
+    sub = sub_triangles(level)
+    points = np.einsum("kj,sji->ski", RULE_POINTS, sub).reshape(-1, 3)
+    weights = np.tile(RULE_WEIGHTS, len(sub)) / len(sub)
+    return points, weights
+
+
 def analysed_indices(n_max: int) -> np.ndarray:
     """Flat indices (n*n + n + m) of the coefficients a patch carries: n >= 1, n + m even
     (where :func:`jaxmark.scheme.keys.watermark_mask` is True)."""

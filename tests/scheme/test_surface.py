@@ -1,5 +1,7 @@
 """The analysis as a function of the surface (``Params(analysis="surface")``)."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -189,8 +191,9 @@ def test_placed_frames_are_the_jax_frame_function(analysed):
 
 
 def test_coefficients_are_a_function_of_the_surface(blob):
-    """Midpoint subdivision of the identical surface keeps the layout and the
-    coefficients (median relative change measured 0.2%; bound 1%)."""
+    """Midpoint subdivision of the identical surface keeps the layout, the curvature
+    fits and the coefficients: relative change median 2.8e-8, largest 5.8e-7 measured
+    (with the fit's sphere-cut faces on the 7-point rule alone: 3.9e-5 and 2.5e-4)."""
     import igl
 
     v, f = blob
@@ -199,9 +202,41 @@ def test_coefficients_are_a_function_of_the_surface(blob):
     a = SurfaceAnalyzer(len(v), f, PARAMS).analyze(v, st, with_maps=False)
     b = SurfaceAnalyzer(len(vs), fs, PARAMS).analyze(vs, st, with_maps=False)
     assert np.array_equal(a.patch_ids, b.patch_ids)
+    k = np.array(
+        [[q.frame.curvature, r.frame.curvature] for q, r in zip(a.patches, b.patches, strict=True)]
+    )
+    np.testing.assert_allclose(k[:, 1], k[:, 0], rtol=1e-5)
     big = np.abs(a.coeffs) > 10 * PARAMS.t_min
     rel = np.abs(b.coeffs - a.coeffs)[big] / np.abs(a.coeffs[big])
-    assert np.median(rel) < 0.01
+    assert np.median(rel) < 1e-6
+    assert rel.max() < 1e-5
+
+
+def test_composite_rule_is_the_rule_on_each_sub_triangle():
+    """The curvature fit's composite rule integrates degree 5 exactly and a function
+    with a kink better than the 7-point rule on the whole triangle."""
+    from jaxmark.scheme.sampling import RULE_POINTS, RULE_WEIGHTS, composite_rule
+
+    pts, wts = composite_rule(2)
+    assert pts.shape == (7 * 16, 3)
+    np.testing.assert_allclose(wts.sum(), 1.0, rtol=1e-14)
+    np.testing.assert_allclose(pts.sum(axis=1), 1.0, rtol=1e-14)
+    # On the triangle (0,0), (1,0), (0,1) (area 1/2): int x^a y^b = a! b! / (a+b+2)!.
+    xy = pts[:, 1:]
+    for a_, b_ in [(0, 0), (2, 3), (5, 0), (1, 4)]:
+        exact = math.factorial(a_) * math.factorial(b_) / math.factorial(a_ + b_ + 2)
+        got = 0.5 * wts @ (xy[:, 0] ** a_ * xy[:, 1] ** b_)
+        np.testing.assert_allclose(got, exact, rtol=1e-12)
+
+    # max(1 - 4 r^2, 0)^2 about (0.25, 0.25): C^1, cut by its circle, like the fit's weight.
+    def kink(q):
+        r2 = (q[:, 0] - 0.25) ** 2 + (q[:, 1] - 0.25) ** 2
+        return np.maximum(1.0 - 16.0 * r2, 0.0) ** 2
+
+    fine_p, fine_w = composite_rule(6)
+    ref = 0.5 * fine_w @ kink(fine_p[:, 1:])
+    coarse = 0.5 * RULE_WEIGHTS @ kink(RULE_POINTS[:, 1:])
+    assert abs(0.5 * wts @ kink(xy) - ref) < 0.1 * abs(coarse - ref)
 
 
 def test_embed_refuses_rather_than_return_an_unmarked_mesh(blob):

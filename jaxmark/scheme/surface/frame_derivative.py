@@ -19,8 +19,11 @@ from jaxmark.scheme.sampling import RULE_POINTS, RULE_WEIGHTS
 from jaxmark.scheme.surface.layout import (
     CENTRE_STEPS,
     CURVATURE_REACH,
+    FIT_POINTS,
+    FIT_WEIGHTS,
     WINDOW,
     across_line,
+    fit_terms,
     paraboloid_curvature,
 )
 from jaxmark.scheme.surface.window import padded_count
@@ -96,13 +99,18 @@ def curvature_of_surface(fit, head, radius):
     ``fit`` (corners, mask) around the frame ``head`` = c, e1, e2, nu (12,)."""
     c, e1, e2, nu = head[0:3], head[3:6], head[6:9], head[9:12]
     (tri, mask) = fit
-    pts, parea, _ = _faces_data(tri)
-    d = (pts - c).reshape(-1, 3)
     reach = CURVATURE_REACH * radius
-    w = jnp.maximum(1.0 - jnp.sum(d * d, axis=1) / reach**2, 0.0) ** 2
-    w = w * (parea * mask[:, None]).ravel()
-    t2 = (d @ e1) ** 2 + (d @ e2) ** 2
-    return paraboloid_curvature(w, t2, d @ nu)
+    pts, parea, _ = _faces_data(tri)
+    # As Surface.curvature: a face with a corner beyond the reach takes the composite
+    # rule (the choice is piecewise constant in the corners, so it has no derivative).
+    far = jnp.max(jnp.sum((tri - c) ** 2, axis=2), axis=1)
+    inner = jax.lax.stop_gradient((far <= reach * reach).astype(tri.dtype)) * mask
+    area = parea[:, 0] / RULE_WEIGHTS[0]
+    cut_pts = jnp.einsum("kj,fjd->fkd", FIT_POINTS, tri)
+    cut_area = area[:, None] * FIT_WEIGHTS[None, :] * (mask - inner)[:, None]
+    d = jnp.concatenate([pts.reshape(-1, 3), cut_pts.reshape(-1, 3)]) - c
+    a = jnp.concatenate([(parea * inner[:, None]).ravel(), cut_area.ravel()])
+    return paraboloid_curvature(*fit_terms(d, a, e1, e2, nu, reach, xp=jnp))
 
 
 def frame_of_surface(near, win, fit, point, direction, reference, radius):

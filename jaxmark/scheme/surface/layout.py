@@ -56,12 +56,20 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
-from jaxmark.scheme.sampling import RULE_POINTS, RULE_WEIGHTS
+from jaxmark.scheme.sampling import RULE_POINTS, RULE_WEIGHTS, composite_rule
 from jaxmark.scheme.surface.window import WindowTable
 
 SEED_RADIUS = 1.2
 WINDOW = 0.7
 CURVATURE_REACH = 1.5
+FIT_LEVEL = 2
+"""The curvature fit's weight (1 - d^2/R^2)^2 ends at d = R with a jump in its second
+derivative: the 7-point rule on a face that the sphere d = R cuts errs by O(h^3), and
+a new tessellation (even a midpoint subdivision of the identical surface) moved k by up
+to 3% (fandisk key 0) and the subdivided mesh's D_L to 0.9885 (key 1). Those faces are
+integrated over their FIT_LEVEL-fold midpoint subdivision (``FIT_POINTS``); with it the
+same keys keep k to 4e-5 and D_L at 0.999-0.9999 (``results/surface/midpoint/``)."""
+FIT_POINTS, FIT_WEIGHTS = composite_rule(FIT_LEVEL)
 MIN_REFERENCE = 0.5
 LINE_MARGIN = 0.5
 MIN_INCIDENCE = 0.5
@@ -237,13 +245,24 @@ class Surface:
 
     def curvature(self, c, e1, e2, nu, radius):
         """(k of the paraboloid h = -k |t|^2 / 2 fitted within distance ``radius`` of
-        c, the faces used)."""
-        idx = np.asarray(self.tree.query_ball_point(c, radius), dtype=np.int64)
-        d = (self.points[idx] - c).reshape(-1, 3)
-        w = np.maximum(1.0 - np.einsum("ij,ij->i", d, d) / radius**2, 0.0) ** 2
-        w = w * self.point_area[idx].ravel()
-        t2 = (d @ e1) ** 2 + (d @ e2) ** 2
-        return float(paraboloid_curvature(w, t2, d @ nu)), idx
+        c, the faces used): every face that can hold a point within ``radius`` (its
+        centroid within radius plus the largest centroid-corner distance, not the
+        centroid alone: the faces the sphere cuts are what a new tessellation
+        changes), those with a corner beyond ``radius`` integrated by the composite
+        rule ``FIT_POINTS`` (:func:`fit_terms`, also what the embedder differentiates)."""
+        idx = np.asarray(
+            self.tree.query_ball_point(c, radius + np.sqrt(self.reach2)), dtype=np.int64
+        )
+        tri = self.vertices[self.faces[idx]]
+        inner = np.max(np.einsum("fcd,fcd->fc", tri - c, tri - c), axis=1) <= radius * radius
+        pts = [self.points[idx[inner]].reshape(-1, 3)]
+        area = [self.point_area[idx[inner]].ravel()]
+        if not inner.all():
+            cut = tri[~inner]
+            pts.append(np.einsum("kj,fjd->fkd", FIT_POINTS, cut).reshape(-1, 3))
+            area.append((self.area[idx[~inner]][:, None] * FIT_WEIGHTS[None, :]).ravel())
+        w, t2, h = fit_terms(np.concatenate(pts) - c, np.concatenate(area), e1, e2, nu, radius)
+        return float(paraboloid_curvature(w, t2, h)), idx
 
 
 def window_reach(radius):
@@ -275,6 +294,15 @@ def _crossings(tri, q, r):
     bv = (qq @ r) * inv
     t = np.einsum("ij,ij->i", e2, qq) * inv
     return t, ok & (bu >= 0) & (bv >= 0) & (bu + bv <= 1)
+
+
+def fit_terms(d, area, e1, e2, nu, radius, xp=np):
+    """(weights, |t|^2, h) of the curvature fit at points c + d (P, 3) of area weights
+    ``area`` (P,): the weight (1 - |d|^2 / radius^2)^2 (zero beyond radius) times the
+    area, the squared tangent distance and the height along nu (numpy, or JAX with
+    ``xp=jax.numpy``)."""
+    w = xp.maximum(1.0 - xp.sum(d * d, axis=1) / radius**2, 0.0) ** 2 * area
+    return w, (d @ e1) ** 2 + (d @ e2) ** 2, d @ nu
 
 
 def paraboloid_curvature(w, t2, h):

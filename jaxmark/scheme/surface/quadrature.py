@@ -55,6 +55,7 @@ from jaxmark.scheme.sampling import (
     factorized_basis,
     moment_sums,
     point_weight,
+    sub_triangles,
 )
 from jaxmark.scheme.surface.charts import chart_xy_jax
 
@@ -64,19 +65,6 @@ JET_CHUNK = 512
 not follow the coefficients' own chunks, :data:`FACE_CHUNK`, which fix their bits)."""
 MAX_EDGE = 0.1
 MAX_LEVEL = 3
-
-
-def _sub_corners(level: int) -> np.ndarray:
-    """(4^level, 3, 3): barycentric coordinates B[s, j] of corner j of sub-triangle s
-    of a face's ``level``-fold midpoint subdivision (corner j = sum_i B[s, j, i] x_i)."""
-    b = np.eye(3)[None]
-    for _ in range(level):
-        a, c, d = b[:, 0], b[:, 1], b[:, 2]
-        ac, cd, da = (a + c) / 2, (c + d) / 2, (d + a) / 2
-        b = np.concatenate(
-            [np.stack(t, 1) for t in ((a, ac, da), (ac, c, cd), (da, cd, d), (ac, cd, da))]
-        )
-    return b
 
 
 def refinement(xs: np.ndarray, radius: float) -> np.ndarray:
@@ -97,7 +85,7 @@ def refine(xs: np.ndarray, radius: float):
     out, parent, bary = [], [], []
     for level in np.unique(levels):
         idx = np.flatnonzero(levels == level)
-        b = _sub_corners(int(level))
+        b = sub_triangles(int(level))
         out.append(np.einsum("sji,fid->fsjd", b, xs[idx]).reshape(-1, 3, 3))
         parent.append(np.repeat(idx, len(b)))
         bary.append(np.broadcast_to(b, (len(idx),) + b.shape).reshape(-1, 3, 3))
