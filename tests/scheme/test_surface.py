@@ -212,6 +212,24 @@ def test_coefficients_are_a_function_of_the_surface(blob):
     assert rel.max() < 1e-5
 
 
+def test_coefficients_of_an_open_tube_are_a_function_of_its_surface():
+    """The same on the open tube of the zoo, whose faces are about a tenth of L_M: the
+    taper's band integrated over finer sub-faces (relative change median 1.2e-10,
+    largest 7e-10 measured; with the band on the 7-point rule, 8.5e-6 and 4.0e-5)."""
+    import igl
+
+    v, f = zoo_mesh("tube")
+    vs, fs = igl.upsample(v, f)
+    st = jaxmark.key_streams("surface test")
+    a = SurfaceAnalyzer(len(v), f, PARAMS).analyze(v, st, with_maps=False)
+    b = SurfaceAnalyzer(len(vs), fs, PARAMS).analyze(vs, st, with_maps=False)
+    assert np.array_equal(a.patch_ids, b.patch_ids)
+    big = np.abs(a.coeffs) > 10 * PARAMS.t_min
+    rel = np.abs(b.coeffs - a.coeffs)[big] / np.abs(a.coeffs[big])
+    assert np.median(rel) < 1e-8
+    assert rel.max() < 1e-7
+
+
 def test_composite_rule_is_the_rule_on_each_sub_triangle():
     """The curvature fit's composite rule integrates degree 5 exactly and a function
     with a kink better than the 7-point rule on the whole triangle."""

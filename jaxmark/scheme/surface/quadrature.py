@@ -30,7 +30,8 @@ patch frame, the same for any tessellation of the same surface up to the
 quadrature error. That error is held below the lattice's tolerance whatever the
 mesh's resolution: a face longer than ``MAX_EDGE`` L_M is integrated over its
 midpoint subdivision (levels by face, :func:`refinement`), the same piecewise
-linear surface (the errors with and without it: ``docs/measurements.md``).
+linear surface, and a face that meets the taper's band over sub-faces of half the
+band (``TAPER_EDGE``; the errors with and without them: ``docs/measurements.md``).
 
 The basis is factorized, e_nm = Q_nk(t) s^k trig(k lam) (t = sin phi,
 s = cos phi, k = |m|), Q_nk a polynomial in t^2 expanded in shifted Legendre
@@ -57,7 +58,7 @@ from jaxmark.scheme.sampling import (
     point_weight,
     sub_triangles,
 )
-from jaxmark.scheme.surface.charts import chart_xy_jax
+from jaxmark.scheme.surface.charts import chart_xy, chart_xy_jax
 
 FACE_CHUNK = 4096
 JET_CHUNK = 512
@@ -65,23 +66,48 @@ JET_CHUNK = 512
 not follow the coefficients' own chunks, :data:`FACE_CHUNK`, which fix their bits)."""
 MAX_EDGE = 0.1
 MAX_LEVEL = 3
+TAPER_EDGE = 0.5
+"""A face that meets the taper's band ((1 - width) L_M <= l <= L_M) is integrated over
+sub-faces of at most TAPER_EDGE times the band's width (at most ``TAPER_LEVEL``
+levels): the cos^2 taper falls from 1 to 0 across one face of ``MAX_EDGE`` L_M and its
+second derivative jumps at both ends of the band, so that the 7-point rule's error
+there was what a new tessellation changed. Under midpoint subdivision of the identical
+zoo tube, hemisphere, components and plate (one key each) D_L went from 0.9970-0.9985
+to 0.9999-1.0; against a fine reference quadrature the coefficients' error fell
+about tenfold (tube, coarse, fandisk: median 2.5-7.6e-5 of the patch's rms to
+4.3-6.2e-6) for twice the sub-faces (``results/surface/midpoint/``)."""
+TAPER_LEVEL = 3
 
 
-def refinement(xs: np.ndarray, radius: float) -> np.ndarray:
+def _levels(longest, edge):
+    """The least level that makes sub-edges of faces with longest edge ``longest`` at
+    most ``edge`` long."""
+    return np.ceil(np.log2(np.maximum(longest / edge, 1.0)) - 1e-12)
+
+
+def refinement(xs: np.ndarray, frame, width: float) -> np.ndarray:
     """Per face (corners xs (F, 3, 3)) the subdivision level its quadrature takes: the
-    least that makes every sub-edge at most ``MAX_EDGE`` times the patch radius (at
-    most ``MAX_LEVEL``)."""
+    least that makes every sub-edge at most ``MAX_EDGE`` L_M (at most ``MAX_LEVEL``),
+    and on a face that may meet the taper's band (its corners' chart distances, the
+    face's half longest edge below the least, reach into the band) at most
+    ``TAPER_EDGE`` times the band's width (at most ``TAPER_LEVEL``)."""
+    radius = frame.radius
     longest = np.max(np.linalg.norm(xs - np.roll(xs, 1, axis=1), axis=2), axis=1)
-    ratio = np.maximum(longest / (MAX_EDGE * radius), 1.0)
-    return np.minimum(np.ceil(np.log2(ratio) - 1e-12), MAX_LEVEL).astype(np.int64)
+    level = np.minimum(_levels(longest, MAX_EDGE * radius), MAX_LEVEL)
+    xy = chart_xy(xs.reshape(-1, 3), frame.centre, frame.e1, frame.e2, frame.normal,
+                  frame.curvature)  # fmt: skip
+    l = np.hypot(xy[:, 0], xy[:, 1]).reshape(-1, 3)
+    band = (l.max(axis=1) >= (1.0 - width) * radius) & (l.min(axis=1) - 0.5 * longest <= radius)
+    fine = np.minimum(_levels(longest, TAPER_EDGE * width * radius), TAPER_LEVEL)
+    return np.where(band, np.maximum(level, fine), level).astype(np.int64)
 
 
-def refine(xs: np.ndarray, radius: float):
+def refine(xs: np.ndarray, frame, width: float):
     """The quadrature's faces: (corners (S, 3, 3), parent face (S,), barycentric
     corners (S, 3, 3)) of every face of xs subdivided to its :func:`refinement` level,
     the faces of level 0 first, in their order (so that a mesh fine enough for the
     rule is integrated exactly as without this step)."""
-    levels = refinement(xs, radius)
+    levels = refinement(xs, frame, width)
     out, parent, bary = [], [], []
     for level in np.unique(levels):
         idx = np.flatnonzero(levels == level)
@@ -232,7 +258,7 @@ def frame_vector(frame) -> np.ndarray:
 def patch_coefficients(xs_all, frame, n_max: int, width: float) -> np.ndarray:
     """The patch's analysed coefficients (r,) from its faces' corners (F, 3, 3),
     summed over fixed-size chunks in a fixed order (bit-reproducible)."""
-    xs, n_pad = _chunks(refine(xs_all, frame.radius)[0], frame)
+    xs, n_pad = _chunks(refine(xs_all, frame, width)[0], frame)
     coef, trig_col = (jax.device_put(t) for t in factor_tables(n_max))
     fv = jax.device_put(frame_vector(frame))
     parts = [
@@ -250,7 +276,7 @@ def patch_derivatives(x, faces, patch, dirs, frame, n_max: int, width: float):
     direction each vertex moves along. Two quadrature passes: the sums
     (:func:`face_sums`, for the mean height), then their derivatives (:func:`face_jet`)."""
     f = faces[patch]
-    sub, parent, bary = refine(x[f], frame.radius)
+    sub, parent, bary = refine(x[f], frame, width)
     xs, n_pad = _chunks(sub, frame, JET_CHUNK)
     corners = f[parent]  # (S, 3): the vertices whose motion moves each sub-face
     # tangents[s, i, j]: corner j of sub-face s moves by bary[s, j, i] d_i (exact zeros

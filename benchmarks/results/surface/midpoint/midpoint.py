@@ -3,7 +3,8 @@ each marked mesh W and its midpoint subdivision W' (igl.upsample keeps W's verti
 first), analysed blind, then with W's stages held one at a time on W' (cumulatively):
 its volume frame, its layout's candidates and radii (each frame placed again on W'),
 and its patch frames themselves (only the quadrature over W's finer triangles left).
-Usage: midpoint.py MESH KEYS [C] (Table I's trial streams, default surface Params)."""
+Usage: midpoint.py MESH KEYS [C] (default surface Params; MESH a shared file, Table I's
+trial streams, or a zoo shape, bench_surface.py's keys)."""
 import json
 import sys
 
@@ -20,10 +21,20 @@ import os
 if os.environ.get("FIT_LEVEL"):
     import curvature_fit
     curvature_fit.install(int(os.environ["FIT_LEVEL"]))
+if os.environ.get("TAPER_LEVEL"):  # the taper band's refinement (0: the MAX_EDGE levels alone)
+    import jaxmark.scheme.surface.quadrature as Q
+
+    Q.TAPER_LEVEL = int(os.environ["TAPER_LEVEL"])
 mesh, keys = sys.argv[1], [int(k) for k in sys.argv[2].split(",")]
+# MESH: a file of ../shared/meshes (Table I's trial streams) or a zoo shape ("bench key K")
 c = float(sys.argv[3]) if len(sys.argv) > 3 else 0.01
 tag = mesh.split(".")[0]
-m = jaxmark.load_mesh(f"/work/shared/meshes/{mesh}")
+if "." in mesh:
+    m = jaxmark.load_mesh(f"/work/shared/meshes/{mesh}")
+else:  # a zoo shape, with bench_surface.py's keys ("bench key K")
+    from jaxmark.mesh.zoo import zoo_mesh
+
+    m = jaxmark.Mesh(*zoo_mesh(mesh))
 p = jaxmark.Params(analysis="surface", strength=c)
 
 
@@ -51,7 +62,7 @@ def held(an, y, patches, frames=None):
 
 
 for k in keys:
-    st = _streams(f"jaxmark-evaluate/0/{tag}/{k}/0")
+    st = _streams(f"jaxmark-evaluate/0/{tag}/{k}/0") if "." in mesh else jaxmark.key_streams(f"bench key {k}")
     w = jaxmark.embed(m, st, p)
     an = analyzer_for(w.n_vertices, w.faces, p)
     a0 = an.analyze(np.array(w.vertices[an.vertices]), st, with_maps=False)
