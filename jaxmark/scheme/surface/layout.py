@@ -66,7 +66,7 @@ FIT_LEVEL = 2
 """The curvature fit's weight (1 - d^2/R^2)^2 ends at d = R with a jump in its second
 derivative: the 7-point rule on a face that the sphere d = R cuts errs by O(h^3), and
 a new tessellation (even a midpoint subdivision of the identical surface) moved k by up
-to 3% (fandisk key 0) and the subdivided mesh's D_L to 0.9885 (key 1). Those faces are
+to 5.6% (fandisk, Table I's five keys) and the subdivided mesh's D_L to 0.9885. Those faces are
 integrated over their FIT_LEVEL-fold midpoint subdivision (``FIT_POINTS``); with it the
 same keys keep k to 4e-5 and D_L at 0.999-0.9999 (``results/surface/midpoint/``)."""
 FIT_POINTS, FIT_WEIGHTS = composite_rule(FIT_LEVEL)
