@@ -257,6 +257,38 @@ def test_composite_rule_is_the_rule_on_each_sub_triangle():
     assert abs(0.5 * wts @ kink(xy) - ref) < 0.1 * abs(coarse - ref)
 
 
+def test_curvature_fit_is_the_plain_sum_over_its_rule_points(analysed):
+    """The layout's curvature fit (corners taken into the patch frame, rule points
+    formed there) equals the obvious sum over every rule point of every face it uses:
+    each point formed from its face's corners, its offset from the centre projected on
+    the frame's axes one dot product at a time."""
+    from jaxmark.scheme.sampling import RULE_POINTS, RULE_WEIGHTS
+    from jaxmark.scheme.surface.layout import CURVATURE_REACH, FIT_POINTS, FIT_WEIGHTS, Surface
+
+    an, _, a = analysed
+    surface = Surface(a.normalized, an.faces)
+    for q in a.patches:
+        fr = q.frame
+        reach = CURVATURE_REACH * fr.radius
+        k, idx = surface.curvature(fr.centre, fr.e1, fr.e2, fr.normal, reach)
+        sums = np.zeros(5)
+        for face in idx:
+            tri = a.normalized[an.faces[face]]
+            area = 0.5 * np.linalg.norm(np.cross(tri[1] - tri[0], tri[2] - tri[0]))
+            inner = max(np.sum((tri - fr.centre) ** 2, axis=1)) <= reach * reach
+            rule, weights = (RULE_POINTS, RULE_WEIGHTS) if inner else (FIT_POINTS, FIT_WEIGHTS)
+            for b, wt in zip(rule, weights, strict=True):
+                d = b @ tri - fr.centre
+                t2 = (d @ fr.e1) ** 2 + (d @ fr.e2) ** 2
+                h = d @ fr.normal
+                w = max(1.0 - (d @ d) / reach**2, 0.0) ** 2 * area * wt
+                sums += [w, w * t2, w * t2 * t2, w * h, w * t2 * h]
+        sw, st, stt, sh, sth = sums
+        want = -2.0 * (sw * sth - st * sh) / (sw * stt - st * st)
+        np.testing.assert_allclose(k, want, rtol=1e-10)
+        np.testing.assert_allclose(k, fr.curvature, rtol=1e-12)
+
+
 def test_embed_refuses_rather_than_return_an_unmarked_mesh(blob):
     v, f = blob
     mesh = jaxmark.Mesh(vertices=v, faces=f)

@@ -23,7 +23,7 @@ from jaxmark.scheme.surface.layout import (
     FIT_WEIGHTS,
     WINDOW,
     across_line,
-    fit_terms,
+    fit_sums,
     paraboloid_curvature,
 )
 from jaxmark.scheme.surface.window import padded_count
@@ -110,7 +110,8 @@ def curvature_of_surface(fit, head, radius):
     cut_area = area[:, None] * FIT_WEIGHTS[None, :] * (mask - inner)[:, None]
     d = jnp.concatenate([pts.reshape(-1, 3), cut_pts.reshape(-1, 3)]) - c
     a = jnp.concatenate([(parea * inner[:, None]).ravel(), cut_area.ravel()])
-    return paraboloid_curvature(*fit_terms(d, a, e1, e2, nu, reach, xp=jnp))
+    q = d @ jnp.stack([e1, e2, nu], axis=1)
+    return paraboloid_curvature(fit_sums(q[:, 0], q[:, 1], q[:, 2], a, reach, xp=jnp))
 
 
 def frame_of_surface(near, win, fit, point, direction, reference, radius):
