@@ -155,7 +155,9 @@ def test_patch_frame_gradients(analysed):
 
     an, _, a = analysed
     q = a.patches[0]
-    near, win, fit = (padded_corners(a.normalized, an.faces, idx)[:2] for idx in q.frame.support)
+    near, win, inner, cut = (
+        padded_corners(a.normalized, an.faces, idx)[:2] for idx in q.frame.support
+    )
     args = (jnp.asarray(q.point), jnp.asarray(q.direction), jnp.asarray(q.reference))
 
     def head(tw):
@@ -164,10 +166,12 @@ def test_patch_frame_gradients(analysed):
     check_grads(head, (jnp.asarray(win[0]),), order=1, modes=("fwd", "rev"), eps=1e-6)
     h0 = head(jnp.asarray(win[0]))
 
-    def curv(tf, h):
-        return curvature_of_surface((tf, fit[1]), h, q.frame.radius)
+    def curv(ti, tc, h):
+        return curvature_of_surface((ti, inner[1]), (tc, cut[1]), h, q.frame.radius)
 
-    check_grads(curv, (jnp.asarray(fit[0]), h0), order=1, modes=("fwd", "rev"), eps=1e-6)
+    assert inner[1].sum() > 0 and cut[1].sum() > 0  # both rules are exercised
+    corners = (jnp.asarray(inner[0]), jnp.asarray(cut[0]), h0)
+    check_grads(curv, corners, order=1, modes=("fwd", "rev"), eps=1e-6)
 
 
 def test_placed_frames_are_the_jax_frame_function(analysed):
@@ -270,12 +274,13 @@ def test_curvature_fit_is_the_plain_sum_over_its_rule_points(analysed):
     for q in a.patches:
         fr = q.frame
         reach = CURVATURE_REACH * fr.radius
-        k, idx = surface.curvature(fr.centre, fr.e1, fr.e2, fr.normal, reach)
+        k, (on_rule, on_composite) = surface.curvature(fr.centre, fr.e1, fr.e2, fr.normal, reach)
         sums = np.zeros(5)
-        for face in idx:
+        for face in np.concatenate([on_rule, on_composite]):
             tri = a.normalized[an.faces[face]]
             area = 0.5 * np.linalg.norm(np.cross(tri[1] - tri[0], tri[2] - tri[0]))
             inner = max(np.sum((tri - fr.centre) ** 2, axis=1)) <= reach * reach
+            assert inner == (face in on_rule)
             rule, weights = (RULE_POINTS, RULE_WEIGHTS) if inner else (FIT_POINTS, FIT_WEIGHTS)
             for b, wt in zip(rule, weights, strict=True):
                 d = b @ tri - fr.centre
@@ -564,7 +569,7 @@ def test_frame_derivative_holds_the_first_centre(analysed):
     dirs = an.step_directions(a)
     for q in a.patches:
         sets = [padded_corners(a.normalized, an.faces, idx) for idx in q.frame.support]
-        near, win, fit = frame_jacobian(
+        near, win, *fit = frame_jacobian(
             *[(jnp.asarray(t), jnp.asarray(m), jnp.asarray(dirs[an.faces[full]]))
               for t, m, full in sets],
             jnp.asarray(q.point),
@@ -574,7 +579,7 @@ def test_frame_derivative_holds_the_first_centre(analysed):
         )  # fmt: skip
         assert np.all(np.asarray(near) == 0.0)
         assert np.abs(np.asarray(win)[:3]).max() > 1e-3  # the centre follows the window
-        assert np.all(np.isfinite(np.asarray(fit)))
+        assert all(np.all(np.isfinite(np.asarray(j))) for j in fit)
 
 
 def test_window_jacobian_through_four_sums_is_the_full_jacobian(analysed):
@@ -596,7 +601,7 @@ def test_window_jacobian_through_four_sums_is_the_full_jacobian(analysed):
     an, _, a = analysed
     dirs = an.step_directions(a)
     for q in a.patches[:3]:
-        near, win, _ = (padded_corners(a.normalized, an.faces, idx) for idx in q.frame.support)
+        near, win, *_ = (padded_corners(a.normalized, an.faces, idx) for idx in q.frame.support)
         trip = [(jnp.asarray(t), jnp.asarray(m), jnp.asarray(dirs[an.faces[full]]))
                 for t, m, full in (near, win)]  # fmt: skip
         args = (jnp.asarray(q.point), jnp.asarray(q.direction), jnp.asarray(q.reference))

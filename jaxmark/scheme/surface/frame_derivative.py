@@ -94,32 +94,36 @@ def window_of_surface(near, win, point, direction, reference, radius):
     return window_head(cw, nvec, point, direction, reference)
 
 
-def curvature_of_surface(fit, head, radius):
-    """Step 6 of :func:`place_frame` as a JAX function: the curvature k of the faces
-    ``fit`` (corners, mask) around the frame ``head`` = c, e1, e2, nu (12,)."""
+def curvature_of_surface(inner, cut, head, radius):
+    """Step 6 of :func:`place_frame` as a JAX function: the curvature k around the
+    frame ``head`` = c, e1, e2, nu (12,) of the faces ``inner`` (corners, mask: on the
+    7-point rule) and ``cut`` (those with a corner beyond the reach: on the composite
+    rule ``FIT_POINTS``), as :meth:`Surface.curvature` split them at the placed frame
+    (the split is piecewise constant in the corners: it has no derivative). Each set
+    is taken into the patch frame and its rule points formed there, as on the host."""
     c, e1, e2, nu = head[0:3], head[3:6], head[6:9], head[9:12]
-    (tri, mask) = fit
     reach = CURVATURE_REACH * radius
-    pts, parea, _ = _faces_data(tri)
-    # As Surface.curvature: a face with a corner beyond the reach takes the composite
-    # rule (the choice is piecewise constant in the corners, so it has no derivative).
-    far = jnp.max(jnp.sum((tri - c) ** 2, axis=2), axis=1)
-    inner = jax.lax.stop_gradient((far <= reach * reach).astype(tri.dtype)) * mask
-    area = parea[:, 0] / RULE_WEIGHTS[0]
-    cut_pts = jnp.einsum("kj,fjd->fkd", FIT_POINTS, tri)
-    cut_area = area[:, None] * FIT_WEIGHTS[None, :] * (mask - inner)[:, None]
-    d = jnp.concatenate([pts.reshape(-1, 3), cut_pts.reshape(-1, 3)]) - c
-    a = jnp.concatenate([(parea * inner[:, None]).ravel(), cut_area.ravel()])
-    q = d @ jnp.stack([e1, e2, nu], axis=1)
-    return paraboloid_curvature(fit_sums(q[:, 0], q[:, 1], q[:, 2], a, reach, xp=jnp))
+    axes = jnp.stack([e1, e2, nu], axis=1)
+    sums = jnp.zeros(5)
+    for (tri, mask), rule, weights in (
+        (inner, RULE_POINTS, RULE_WEIGHTS),
+        (cut, FIT_POINTS, FIT_WEIGHTS),
+    ):
+        cross = jnp.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        area = 0.5 * jnp.sqrt(jnp.sum(cross * cross, axis=1) + 1e-300) * mask
+        q = jnp.einsum("kj,fjd->fkd", rule, (tri - c) @ axes)  # (F, points, e1 / e2 / nu)
+        a = area[:, None] * jnp.asarray(weights)[None, :]
+        sums = sums + fit_sums(q[..., 0], q[..., 1], q[..., 2], a, reach, xp=jnp)
+    return paraboloid_curvature(sums)
 
 
-def frame_of_surface(near, win, fit, point, direction, reference, radius):
+def frame_of_surface(near, win, inner, cut, point, direction, reference, radius):
     """The patch frame (13,) = c, e1, e2, nu, k as a JAX function of the corner
     positions of the faces each step of :func:`place_frame` used
-    (:func:`window_of_surface`, then :func:`curvature_of_surface` on ``fit``)."""
+    (:func:`window_of_surface`, then :func:`curvature_of_surface` on ``inner`` and
+    ``cut``)."""
     head = window_of_surface(near, win, point, direction, reference, radius)
-    return jnp.concatenate([head, curvature_of_surface(fit, head, radius)[None]])
+    return jnp.concatenate([head, curvature_of_surface(inner, cut, head, radius)[None]])
 
 
 def _along(jac, dirs):
@@ -159,31 +163,32 @@ def window_jacobian(near, win, point, direction, reference, radius):
 
 
 @jax.jit
-def curvature_jacobian(fit, head, radius):
-    """(d k / d head (12,), d k / d fit (P, 3)) of :func:`curvature_of_surface`, fit a
-    (corners, mask, directions) triple, the derivative taken along each corner's
-    direction."""
+def curvature_jacobian(inner, cut, head, radius):
+    """(d k / d head (12,), d k / d inner (P, 3), d k / d cut (Q, 3)) of
+    :func:`curvature_of_surface`, inner and cut (corners, mask, directions) triples,
+    each derivative taken along each corner's direction."""
 
-    def f(tf, h):
-        return curvature_of_surface((tf, fit[1]), h, radius)
+    def f(ti, tc, h):
+        return curvature_of_surface((ti, inner[1]), (tc, cut[1]), h, radius)
 
-    jf, jh = jax.grad(f, argnums=(0, 1))(fit[0], head)
-    return jh, jnp.einsum("pcd,pcd->pc", jf, fit[2])
+    ji, jc, jh = jax.grad(f, argnums=(0, 1, 2))(inner[0], cut[0], head)
+    return jh, jnp.einsum("pcd,pcd->pc", ji, inner[2]), jnp.einsum("pcd,pcd->pc", jc, cut[2])
 
 
-def frame_jacobian(near, win, fit, point, direction, reference, radius):
+def frame_jacobian(near, win, inner, cut, point, direction, reference, radius):
     """d frame / d corners of :func:`frame_of_surface`, each (13, P, 3) taken along the
-    corners' directions: near, win and fit are (corners, mask, directions) triples.
-    The window and the curvature fit are differentiated apart and joined by the chain
-    rule through the frame's head (few compiled shapes: one per support size)."""
+    corners' directions: near, win, inner and cut are (corners, mask, directions)
+    triples. The window and the curvature fit are differentiated apart and joined by
+    the chain rule through the frame's head (few compiled shapes: one per support
+    size)."""
     head, jn, jw = window_jacobian(near, win, point, direction, reference, radius)
-    dk_head, jf = curvature_jacobian(fit, head, radius)
-    rows = [
+    dk_head, ji, jc = curvature_jacobian(inner, cut, head, radius)
+    return (
         jnp.concatenate([jn, jnp.einsum("t,tpc->pc", dk_head, jn)[None]]),
         jnp.concatenate([jw, jnp.einsum("t,tpc->pc", dk_head, jw)[None]]),
-        jnp.concatenate([jnp.zeros((12,) + jf.shape), jf[None]]),
-    ]
-    return tuple(rows)
+        jnp.concatenate([jnp.zeros((12,) + ji.shape), ji[None]]),
+        jnp.concatenate([jnp.zeros((12,) + jc.shape), jc[None]]),
+    )
 
 
 SUPPORT_BUCKET = 1024

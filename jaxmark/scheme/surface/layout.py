@@ -139,7 +139,9 @@ def line_directions(points: np.ndarray, covariance: np.ndarray) -> np.ndarray:
 class PatchFrame(NamedTuple):
     """A placed patch's local frame: centre c (3,) on the surface, tangent axes
     e1, e2 and normal nu (3,), curvature k, radius L_M, the face the centre lies
-    in, and the window normal's coherence."""
+    in, the window normal's coherence, and the faces each step used (``support``: the
+    face the key line meets, the window's, the curvature fit's on the 7-point rule
+    and on the composite rule)."""
 
     centre: np.ndarray
     e1: np.ndarray
@@ -245,11 +247,12 @@ class Surface:
 
     def curvature(self, c, e1, e2, nu, radius):
         """(k of the paraboloid h = -k |t|^2 / 2 fitted within distance ``radius`` of
-        c, the faces used): every face that can hold a point within ``radius`` (its
-        centroid within radius plus the largest centroid-corner distance, not the
-        centroid alone: the faces the sphere cuts are what a new tessellation
-        changes), those with a corner beyond ``radius`` integrated by the composite
-        rule ``FIT_POINTS`` (:func:`fit_sums`, also what the embedder differentiates).
+        c, (the faces on the 7-point rule, the faces on the composite rule)): every
+        face that can hold a point within ``radius`` (its centroid within radius plus
+        the largest centroid-corner distance, not the centroid alone: the faces the
+        sphere cuts are what a new tessellation changes), those with a corner beyond
+        ``radius`` integrated by the composite rule ``FIT_POINTS`` (:func:`fit_sums`;
+        the JAX twin that the embedder differentiates takes the two sets apart).
         The corners are taken into the patch frame first and the rule points formed
         there (the rule is barycentric, so this is the same sum; 3x faster than
         gathering the stored rule points)."""
@@ -269,7 +272,7 @@ class Surface:
                 pts = (qs.transpose(0, 2, 1).reshape(-1, 3) @ rule.T).reshape(len(qs), 3, -1)
                 area = self.area[idx[sel]][:, None] * weights[None, :]
                 sums += fit_sums(pts[:, 0], pts[:, 1], pts[:, 2], area, radius)
-        return float(paraboloid_curvature(sums)), idx
+        return float(paraboloid_curvature(sums)), (idx[inner], idx[~inner])
 
 
 def window_reach(radius):
@@ -415,11 +418,12 @@ def place_frame(
     t = t - (t @ nu) * nu
     e1 = t / np.linalg.norm(t)
     e2 = np.cross(nu, e1)
-    k, fit = surface.curvature(c_next, e1, e2, nu, CURVATURE_REACH * radius)
+    k, (fit_inner, fit_cut) = surface.curvature(c_next, e1, e2, nu, CURVATURE_REACH * radius)
     if not np.isfinite(k):  # a degenerate fit (a window the tests above would reject)
         return "curvature"
     win = surface.ball(c, window_reach(radius))
-    return PatchFrame(c_next, e1, e2, nu, k, float(radius), face, coh, (near, win, fit))
+    support = (near, win, fit_inner, fit_cut)
+    return PatchFrame(c_next, e1, e2, nu, k, float(radius), face, coh, support)
 
 
 def across_line(reference, r, normalize=True):
