@@ -29,11 +29,17 @@ from jaxmark.scheme.surface.layout import (
 from jaxmark.scheme.surface.window import padded_count
 
 
+def _cross_area(tri):
+    """(the face cross products (P, 3), the face areas (P,)) of corners tri (P, 3, 3)
+    (JAX; the area's square root kept off zero so that its derivative stays finite)."""
+    cross = jnp.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    return cross, 0.5 * jnp.sqrt(jnp.sum(cross * cross, axis=1) + 1e-300)
+
+
 def _faces_data(tri):
     """Rule points (P, 7, 3), their area weights (P, 7) and half the face cross
     product (P, 3) of faces with corners tri (P, 3, 3) (JAX)."""
-    cross = jnp.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    area = 0.5 * jnp.sqrt(jnp.sum(cross * cross, axis=1) + 1e-300)
+    cross, area = _cross_area(tri)
     return (
         jnp.einsum("kj,fjd->fkd", RULE_POINTS, tri),
         area[:, None] * RULE_WEIGHTS[None, :],
@@ -109,8 +115,7 @@ def curvature_of_surface(inner, cut, head, radius):
         (inner, RULE_POINTS, RULE_WEIGHTS),
         (cut, FIT_POINTS, FIT_WEIGHTS),
     ):
-        cross = jnp.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-        area = 0.5 * jnp.sqrt(jnp.sum(cross * cross, axis=1) + 1e-300) * mask
+        area = _cross_area(tri)[1] * mask
         q = jnp.einsum("kj,fjd->fkd", rule, (tri - c) @ axes)  # (F, points, e1 / e2 / nu)
         a = area[:, None] * jnp.asarray(weights)[None, :]
         sums = sums + fit_sums(q[..., 0], q[..., 1], q[..., 2], a, reach, xp=jnp)
