@@ -10,7 +10,12 @@ from jaxmark.mesh.volume import closed_triangles, framed_volume, volume_frame, v
 from jaxmark.mesh.zoo import zoo_mesh
 from jaxmark.scheme.surface import SurfaceAnalyzer
 from jaxmark.scheme.surface.charts import chart_xy
-from jaxmark.scheme.surface.quadrature import patch_coefficients, patch_derivatives, patch_map
+from jaxmark.scheme.surface.quadrature import (
+    JET_TAPER_LEVEL,
+    patch_coefficients,
+    patch_derivatives,
+    patch_map,
+)
 from jaxmark.spheroidal.coordinates import du_direction
 
 PARAMS = jaxmark.Params(analysis="surface", n_patches=4, n_high=8)
@@ -113,6 +118,25 @@ def test_patch_map_matches_finite_differences(analysed):
             ys.append(patch_coefficients(yy[f[q.faces]], q.frame, p.n_high, p.taper))
         fd = (ys[0] - ys[1]) / (2 * h)
         np.testing.assert_allclose(m.matrix[:, col], fd, atol=1e-6 * np.abs(fd).max())
+
+
+def test_embedders_maps_are_the_exact_maps_to_a_percent(analysed):
+    """The embedder's maps take the taper band unrefined (``JET_TAPER_LEVEL``): they
+    differ from the exact derivatives (the test above), on the same columns, by at
+    most 2% (Frobenius, per patch; measured 1e-4 to 1.2e-2 on the bunny, fandisk,
+    tube, coarse sphere and plate); the analyzer's maps are exactly those."""
+    an, v, a = analysed
+    p = PARAMS
+    dirs = an.step_directions(a)
+    with_maps = an.with_maps(a)
+    for q, framed in zip(a.patches, with_maps.maps, strict=True):
+        args = (a.normalized, an.faces, q.faces, dirs, q.frame, p.n_high, p.taper)
+        exact, g = patch_derivatives(*args)
+        jet, g_jet = patch_derivatives(*args, JET_TAPER_LEVEL)
+        assert np.array_equal(jet.columns, exact.columns)
+        assert np.linalg.norm(jet.matrix - exact.matrix) <= 0.02 * np.linalg.norm(exact.matrix)
+        assert np.linalg.norm(g_jet - g) <= 0.02 * np.linalg.norm(g)
+        assert np.array_equal(framed.direct, jet.matrix[an.keep])
 
 
 def test_frame_sensitivity_matches_finite_differences(analysed):

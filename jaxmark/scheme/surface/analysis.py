@@ -57,7 +57,11 @@ from jaxmark.scheme.surface.layout import (
     place_frame,
     segment_distance,
 )
-from jaxmark.scheme.surface.quadrature import patch_coefficients, patch_derivatives
+from jaxmark.scheme.surface.quadrature import (
+    JET_TAPER_LEVEL,
+    patch_coefficients,
+    patch_derivatives,
+)
 from jaxmark.scheme.surface.window import WINDOW_BATCH
 from jaxmark.spheroidal.coordinates import cartesian_to_jacobi
 from jaxmark.spheroidal.legendre import degrees_orders, n_coefs
@@ -411,7 +415,10 @@ class SurfaceAnalyzer:
         through the quadrature (the frame held) and through the patch frame, which
         follows the surface (:func:`~jaxmark.scheme.surface.frame_derivative.frame_of_surface`)."""
         p, f = self.params, self.faces
-        direct, g = patch_derivatives(y, f, q.faces, dirs, q.frame, p.n_high, p.taper)
+        # The maps only steer the loop's steps: the taper band unrefined (JET_TAPER_LEVEL).
+        direct, g = patch_derivatives(
+            y, f, q.faces, dirs, q.frame, p.n_high, p.taper, JET_TAPER_LEVEL
+        )
         sets = [padded_corners(y, f, idx) for idx in q.frame.support]
         jacs = frame_jacobian(
             *[jax.device_put((t, m, dirs[f[full]])) for t, m, full in sets],

@@ -77,6 +77,13 @@ to 0.9999-1.0; against a fine reference quadrature the coefficients' error fell
 about tenfold (tube, coarse, fandisk: median 2.5-7.6e-5 of the patch's rms to
 4.3-6.2e-6) for twice the sub-faces (``results/surface/midpoint/``)."""
 TAPER_LEVEL = 3
+JET_TAPER_LEVEL = 0
+"""The taper-band level of the embedder's derivative maps (:func:`patch_derivatives`):
+the band is not refined there. The maps only steer the closed loop's Gauss-Newton
+steps, which the blind re-analysis (on the full quadrature) checks; on the bunny,
+fandisk, tube and coarse sphere (3 keys each) the embeddings took the same
+iterations with the band unrefined in the maps (one tube key 10 -> 9), MRMS within
+0.5%, for 20-30% less embedding time (``benchmarks/results/surface/speed/session21/``)."""
 
 
 def _levels(longest, edge):
@@ -85,12 +92,13 @@ def _levels(longest, edge):
     return np.ceil(np.log2(np.maximum(longest / edge, 1.0)) - 1e-12)
 
 
-def refinement(xs: np.ndarray, frame, width: float) -> np.ndarray:
+def refinement(xs: np.ndarray, frame, width: float, taper_level: int = TAPER_LEVEL) -> np.ndarray:
     """Per face (corners xs (F, 3, 3)) the subdivision level its quadrature takes: the
     least that makes every sub-edge at most ``MAX_EDGE`` L_M (at most ``MAX_LEVEL``),
     and on a face that may meet the taper's band (its corners' chart distances, the
     face's half longest edge below the least, reach into the band) at most
-    ``TAPER_EDGE`` times the band's width (at most ``TAPER_LEVEL``)."""
+    ``TAPER_EDGE`` times the band's width (at most ``taper_level``, by default
+    ``TAPER_LEVEL``)."""
     radius = frame.radius
     longest = np.max(np.linalg.norm(xs - np.roll(xs, 1, axis=1), axis=2), axis=1)
     level = np.minimum(_levels(longest, MAX_EDGE * radius), MAX_LEVEL)
@@ -98,16 +106,16 @@ def refinement(xs: np.ndarray, frame, width: float) -> np.ndarray:
                   frame.curvature)  # fmt: skip
     l = np.hypot(xy[:, 0], xy[:, 1]).reshape(-1, 3)
     band = (l.max(axis=1) >= (1.0 - width) * radius) & (l.min(axis=1) - 0.5 * longest <= radius)
-    fine = np.minimum(_levels(longest, TAPER_EDGE * width * radius), TAPER_LEVEL)
+    fine = np.minimum(_levels(longest, TAPER_EDGE * width * radius), taper_level)
     return np.where(band, np.maximum(level, fine), level).astype(np.int64)
 
 
-def refine(xs: np.ndarray, frame, width: float):
+def refine(xs: np.ndarray, frame, width: float, taper_level: int = TAPER_LEVEL):
     """The quadrature's faces: (corners (S, 3, 3), parent face (S,), barycentric
     corners (S, 3, 3)) of every face of xs subdivided to its :func:`refinement` level,
     the faces of level 0 first, in their order (so that a mesh fine enough for the
     rule is integrated exactly as without this step)."""
-    levels = refinement(xs, frame, width)
+    levels = refinement(xs, frame, width, taper_level)
     out, parent, bary = [], [], []
     for level in np.unique(levels):
         idx = np.flatnonzero(levels == level)
@@ -268,15 +276,20 @@ def patch_coefficients(xs_all, frame, n_max: int, width: float) -> np.ndarray:
     return coefficients_from_sums(parts)
 
 
-def patch_derivatives(x, faces, patch, dirs, frame, n_max: int, width: float):
+def patch_derivatives(
+    x, faces, patch, dirs, frame, n_max: int, width: float, taper_level: int = TAPER_LEVEL
+):
     """The derivatives of a patch's coefficients: (:class:`PatchMap` with respect to
     the motion of its vertices along ``dirs``, the patch frame held; (r, 13) with
     respect to the frame's c, e1, e2, nu, k). ``x`` (n, 3) normalized positions,
     ``faces`` (m, 3), ``patch`` the patch's face indices, ``dirs`` (n, 3) the
     direction each vertex moves along. Two quadrature passes: the sums
-    (:func:`face_sums`, for the mean height), then their derivatives (:func:`face_jet`)."""
+    (:func:`face_sums`, for the mean height), then their derivatives (:func:`face_jet`).
+    ``taper_level``: the quadrature's taper-band refinement (:func:`refinement`); the
+    default is the coefficients' own, so that these are their exact derivatives; the
+    embedder takes ``JET_TAPER_LEVEL``."""
     f = faces[patch]
-    sub, parent, bary = refine(x[f], frame, width)
+    sub, parent, bary = refine(x[f], frame, width, taper_level)
     xs, n_pad = _chunks(sub, frame, JET_CHUNK)
     corners = f[parent]  # (S, 3): the vertices whose motion moves each sub-face
     # tangents[s, i, j]: corner j of sub-face s moves by bary[s, j, i] d_i (exact zeros
@@ -311,6 +324,8 @@ def patch_derivatives(x, faces, patch, dirs, frame, n_max: int, width: float):
     return PatchMap(columns=columns, matrix=mat.T.copy()), sens
 
 
-def patch_map(x, faces, patch, dirs, frame, n_max: int, width: float) -> PatchMap:
+def patch_map(
+    x, faces, patch, dirs, frame, n_max: int, width: float, taper_level: int = TAPER_LEVEL
+) -> PatchMap:
     """The :class:`PatchMap` of :func:`patch_derivatives` alone."""
-    return patch_derivatives(x, faces, patch, dirs, frame, n_max, width)[0]
+    return patch_derivatives(x, faces, patch, dirs, frame, n_max, width, taper_level)[0]
