@@ -45,6 +45,7 @@ from jaxmark.baselines import (
 from jaxmark.evaluate.seeds import raw_key
 from jaxmark.evaluate.store import DEFAULT_METHOD
 from jaxmark.mesh.mesh_type import Mesh
+from jaxmark.mesh.weld import analysis_faces
 from jaxmark.scheme import watermark as scheme
 from jaxmark.scheme.analysis import PatchError
 from jaxmark.scheme.batch_detection import batch_detection_ratio
@@ -259,7 +260,8 @@ class SpheroidalMethod:
         # simplification, no chart) is a failed detection for every key, as a key that
         # places no patch is: its PatchError is kept and raised by each detection.
         try:
-            an = scheme.analyzer_for(len(vertices), np.asarray(faces), self.params)
+            welded = analysis_faces(vertices, faces)[0]  # as ``detect`` analyses it
+            an = scheme.analyzer_for(len(vertices), welded, self.params)
             x = np.array(np.asarray(vertices)[an.vertices])
             return _Prepared(an, x, an.prepare(x))
         except PatchError as exc:

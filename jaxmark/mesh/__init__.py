@@ -6,7 +6,7 @@ so that importing one module of the package does not import all of it (libigl,
 trimesh). The modules: :mod:`.mesh_type`, :mod:`.loaders`, :mod:`.writers`,
 :mod:`.io` (the I/O façade), :mod:`.formats`, :mod:`.errors`, :mod:`.geometry`,
 :mod:`.holes`, :mod:`.smoothing`, :mod:`.frame`, :mod:`.volume`, :mod:`.geodesics`,
-:mod:`.procedural`, :mod:`.zoo`.
+:mod:`.procedural`, :mod:`.zoo`, :mod:`.weld`.
 """
 
 from jaxmark._lazy import lazy_exports
@@ -34,6 +34,7 @@ _EXPORTS = {
     ".geodesics": ("HeatGeodesics",),
     ".procedural": ("bumpy_blob", "bumpy_torus"),
     ".zoo": ("TOPOLOGY", "ZOO", "zoo_mesh"),
+    ".weld": ("analysis_faces",),
 }
 _LAZY = {name: __name__ + module for module, names in _EXPORTS.items() for name in names}
 

@@ -45,8 +45,9 @@ GLB     float32 (glTF limit)         kept       float32   RGBA     no       f32 
 [5] trimesh's OFF reader ignores colour columns, so nothing but geometry survives OFF.
 [6] STL has no shared vertices: it stores three float32 corners per face. Loading an STL gives
     a triangle soup (3m vertices, faces ``arange(3m).reshape(m, 3)``); saving drops
-    unreferenced vertices and every attribute. Merge duplicate vertices yourself if you need
-    connectivity.
+    unreferenced vertices and every attribute. ``embed`` and ``detect`` analyse the welded
+    surface (:func:`jaxmark.mesh.weld.analysis_faces`) and move every copy of a corner
+    together, so a soup stays a closed soup; other tools may need the vertices merged.
 
 Attributes a format cannot hold are dropped on save with a :class:`MeshIOWarning`.
 

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from jaxmark.mesh.mesh_type import Mesh
+from jaxmark.mesh.weld import analysis_faces
 from jaxmark.scheme.analysis import Analyzer
 from jaxmark.scheme.bands import band_masks
 from jaxmark.scheme.companding import detector_coefficients, weight_cap
@@ -132,18 +133,22 @@ def embed(
 
     Returns a Mesh with the same faces, vertex order and attributes; only the
     vertices of the largest connected component move (unreferenced vertices
-    and other components are left as they are). With ``return_trace`` also the
-    closed loop's :class:`EmbedTrace`.
+    and other components are left as they are). The analysis sees the surface
+    (:func:`~jaxmark.mesh.weld.analysis_faces`): corners at one position welded
+    (an STL soup, vertices split along UV seams) and the winding made
+    consistent; every copy of a corner moves with it. With ``return_trace``
+    also the closed loop's :class:`EmbedTrace`.
     """
     mesh = _check_mesh(mesh)
     params = Params() if params is None else params
     streams = _streams(key)
-    analyzer = analyzer_for(mesh.n_vertices, mesh.faces, params)
+    faces, rep = analysis_faces(mesh.vertices, mesh.faces)
+    analyzer = analyzer_for(mesh.n_vertices, faces, params)
     x0 = np.array(mesh.vertices[analyzer.vertices])
     x, trace = closed_loop(analyzer, x0, streams, verbose=callback)
     out = np.array(mesh.vertices)
     out[analyzer.vertices] = x
-    marked = mesh.with_vertices(out)
+    marked = mesh.with_vertices(out[rep])
     return (marked, trace) if return_trace else marked
 
 
@@ -210,11 +215,12 @@ def forked_detection(analyses, streams, params: Params) -> Detection:
 
 
 def detect(mesh: Mesh, key, params: Params | None = None) -> Detection:
-    """Blind detection: analyse ``mesh`` with ``key`` and test for the mark."""
+    """Blind detection: analyse ``mesh`` with ``key`` and test for the mark (on the
+    surface its faces describe, as :func:`embed` analyses it)."""
     mesh = _check_mesh(mesh)
     params = Params() if params is None else params
     streams = _streams(key)
-    analyzer = analyzer_for(mesh.n_vertices, mesh.faces, params)
+    analyzer = analyzer_for(mesh.n_vertices, analysis_faces(mesh.vertices, mesh.faces)[0], params)
     if params.layout_forks:
         from jaxmark.scheme.surface.forks import fork_analyses
 
