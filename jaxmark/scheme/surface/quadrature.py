@@ -46,6 +46,7 @@ from functools import partial
 import jax
 import jax.numpy as jnp
 import numpy as np
+import scipy.sparse as sp
 
 from jaxmark.scheme.sampling import (
     RULE_POINTS,
@@ -303,25 +304,37 @@ def patch_derivatives(
     parts = [face_sums(xc, fv, coef, trig_col, n_max, float(width)) for xc in chunks]
     _, s_e, s_wu, s_w = (sum(np.asarray(p_[j]) for p_ in parts) for j in range(4))
     ubar = s_wu / s_w
-    per_face, d_frame = [[], [], []], None
-    for k, xc in enumerate(chunks):
-        ds_k = jax.device_put(ds[k * JET_CHUNK : (k + 1) * JET_CHUNK])
-        pf, dfr = face_jet(xc, ds_k, fv, ubar, coef, trig_col, n_max, float(width))
+    # Each sub-face corner's derivative goes to its vertex: a sparse sum (columns x 3 S),
+    # applied chunk by chunk as the chunks' jets come back (np.add.at over the whole
+    # (3 S, r) array took 1 s of the igea's 19 s set of maps).
+    columns, inv = np.unique(corners.ravel(), return_inverse=True)
+    n_s = len(sub)
+    scatter = sp.csc_matrix(
+        (np.ones(3 * n_s), (inv, np.arange(3 * n_s))), shape=(len(columns), 3 * n_s)
+    )
+    jets = [
+        face_jet(xc, jax.device_put(ds[k * JET_CHUNK : (k + 1) * JET_CHUNK]), fv, ubar, coef,
+                 trig_col, n_max, float(width))
+        for k, xc in enumerate(chunks)
+    ]  # fmt: skip
+    d_frame, mat, d_ubar = None, 0.0, 0.0
+    for k, (pf, dfr) in enumerate(jets):
         dfr = [np.asarray(t) for t in dfr]
         d_frame = dfr if d_frame is None else [a + b for a, b in zip(d_frame, dfr, strict=True)]
-        for j in range(3):
-            per_face[j].append(np.asarray(pf[j]))
-    # d coeffs = (d (s_eu - ubar s_e) - s_e d ubar) / 2 pi, d ubar = (d s_wu - ubar d s_w) / s_w.
-    d_h, d_wu, d_w = (np.concatenate(v)[: len(sub)] for v in per_face)
-    d_ubar = (d_wu - ubar * d_w) / s_w  # (F, 3)
-    per_corner = (d_h - d_ubar[..., None] * s_e) / (2 * np.pi)  # (F, 3, r)
-    columns, inv = np.unique(corners.ravel(), return_inverse=True)
-    mat = np.zeros((len(columns), per_corner.shape[-1]))
-    np.add.at(mat, inv, per_corner.reshape(-1, per_corner.shape[-1]))
+        lo, hi = k * JET_CHUNK, min((k + 1) * JET_CHUNK, n_s)
+        if hi <= lo:
+            continue
+        d_h, d_wu, d_w = (np.asarray(t)[: hi - lo] for t in pf)
+        part = scatter[:, 3 * lo : 3 * hi]
+        mat = mat + part @ d_h.reshape(-1, d_h.shape[-1])
+        # d ubar = (d s_wu - ubar d s_w) / s_w, summed onto the vertices the same way.
+        d_ubar = d_ubar + part @ ((d_wu - ubar * d_w) / s_w).ravel()
+    # d coeffs = (d (s_eu - ubar s_e) - s_e d ubar) / 2 pi.
+    mat = (mat - np.outer(d_ubar, s_e)) / (2 * np.pi)
     f_h, f_wu, f_w = d_frame
     f_ubar = (f_wu - ubar * f_w) / s_w
     sens = (f_h - np.outer(s_e, f_ubar)) / (2 * np.pi)
-    return PatchMap(columns=columns, matrix=mat.T.copy()), sens
+    return PatchMap(columns=columns, matrix=np.ascontiguousarray(mat.T)), sens
 
 
 def patch_map(
