@@ -208,7 +208,7 @@ class Surface:
         each step in order; the steps after one that fails (an empty or cancelling
         window: coherence 0 or NaN) are not used."""
         if self._windows is None:
-            self._windows = WindowTable(self.centroid, self.points, self.point_area, self.normal)
+            self._windows = WindowTable(self.vertices, self.faces, self.centroid)
         radius = np.asarray(radius, dtype=np.float64)
         return self._windows.steps(
             c0, point, direction, WINDOW * radius, window_reach(radius), CENTRE_STEPS

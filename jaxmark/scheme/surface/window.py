@@ -30,6 +30,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxmark.scheme.sampling import RULE_POINTS, RULE_WEIGHTS
+
 CHUNK_FACES = 512
 """Faces per chunk of the window table (3,584 rule points)."""
 WINDOW_BATCH = 16
@@ -61,11 +63,15 @@ class WindowTable:
     P = 7 F. The chunks after the last real one hold only padding (beyond every
     reach, zero area).
 
-    centroid (m, 3), points (m, 7, 3), point_area (m, 7), normal (m, 3): the
-    per-face data of :class:`~jaxmark.scheme.surface.layout.Surface`."""
+    vertices (n, 3), faces (m, 3) and the faces' centroids (m, 3) (those of
+    :class:`~jaxmark.scheme.surface.layout.Surface`): the table is built on the device
+    from the vertices and the faces in Morton order (the same quantities as the
+    Surface's per-face data, to rounding), so that only the face indices are sorted
+    and copied on the host (copying the sorted rule points there took 0.6 s of an
+    igea detection)."""
 
-    def __init__(self, centroid, points, point_area, normal):
-        m = len(centroid)
+    def __init__(self, vertices, faces, centroid):
+        m = len(faces)
         order = morton_order(centroid)
         self.n_chunks = max(1, -(-m // CHUNK_FACES))
         starts = np.arange(0, max(m, 1), CHUNK_FACES)
@@ -73,16 +79,16 @@ class WindowTable:
         self.lo = np.minimum.reduceat(real, starts, axis=0)  # each chunk's centroid box
         self.hi = np.maximum.reduceat(real, starts, axis=0)
         # Chunks allocated: a bucketed count (padding after the last real chunk), so
-        # that meshes of many sizes share the compiled kernels.
+        # that meshes of many sizes share the compiled kernels; the vertices likewise,
+        # padded with far points. A padding face has its three corners at a far point:
+        # zero area, beyond every reach.
         self.n_alloc = padded_count(self.n_chunks + 1, 2)
-        total = self.n_alloc * CHUNK_FACES
-
-        def rows(a, fill=0.0):
-            out = np.full((total,) + a.shape[1:], fill)
-            out[:m] = a[order]
-            return out
-
-        self._device = _table(rows(centroid, FAR), rows(points), rows(point_area), rows(normal))
+        n = len(vertices)
+        v = np.full((padded_count(n + 1, 1024), 3), FAR)
+        v[:n] = vertices
+        f = np.full((self.n_alloc * CHUNK_FACES, 3), n, dtype=np.int32)
+        f[:m] = faces[order]
+        self._device = _table(v, f)
 
     def chunks(self, c0: np.ndarray, reach: np.ndarray):
         """(indices (C,), count): the chunks whose centroids' box comes within reach
@@ -123,13 +129,23 @@ def padded_count(n: int, smallest: int) -> int:
 
 
 @jax.jit
-def _table(centroid, points, point_area, normal):
-    """The chunked arrays of :class:`WindowTable` from its faces' data in Morton order,
-    padded to a whole number of chunks (on the device, in one pass)."""
-    n_chunks = centroid.shape[0] // CHUNK_FACES
+def _table(vertices, faces):
+    """The chunked arrays of :class:`WindowTable` from the (padded) vertices and the
+    faces in Morton order (padded to a whole number of chunks), on the device in one
+    pass: the faces' corners, areas, unit normals and centroids, and the 7-point
+    rule's points and area weights, as :class:`~jaxmark.scheme.surface.layout.Surface`
+    computes them."""
+    n_chunks = faces.shape[0] // CHUNK_FACES
+    tri = vertices[faces]  # (T, 3, 3)
+    cross = jnp.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    dbl = jnp.linalg.norm(cross, axis=1)
+    normal = jnp.where(dbl[:, None] > 0, cross / jnp.where(dbl > 0, dbl, 1.0)[:, None], 0.0)
+    centroid = (tri[:, 0] + tri[:, 1] + tri[:, 2]) / 3.0
+    points = jnp.einsum("kj,fjd->fkd", RULE_POINTS, tri)  # (T, 7, 3)
+    area = (0.5 * dbl)[:, None] * RULE_WEIGHTS[None, :]  # (T, 7)
     cen = centroid.reshape(n_chunks, CHUNK_FACES, 3)
     x = points.reshape(n_chunks, CHUNK_FACES * 7, 3)
-    area = point_area.reshape(n_chunks, CHUNK_FACES * 7)
+    area = area.reshape(n_chunks, CHUNK_FACES * 7)
     log_area = jnp.where(area > 0, jnp.log(jnp.where(area > 0, area, 1.0)), -jnp.inf)
     nrm = normal.reshape(n_chunks, CHUNK_FACES, 3)
     x1 = jnp.concatenate([x, jnp.ones(x.shape[:2] + (1,))], axis=2)
