@@ -710,11 +710,17 @@ def _grid_surface(n=81, noise=0.0, z=0.0, flip=False, seed=0):
 def _reference_window_steps(surf, c, point, r, radius, n_steps):
     """The layout's centre steps for one window, the obvious way: numpy over the faces
     within the window's reach of the first centre (:meth:`Surface.ball`)."""
+    from jaxmark.scheme.sampling import RULE_POINTS, RULE_WEIGHTS
     from jaxmark.scheme.surface.layout import WINDOW, window_reach
 
     s = WINDOW * radius
     idx = surf.ball(c, window_reach(radius))
-    pts, area, nrm = surf.points[idx], surf.point_area[idx], surf.normal[idx]
+    tri = surf.vertices[surf.faces[idx]]
+    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    dbl = np.linalg.norm(cross, axis=1)
+    pts = np.einsum("kj,fjd->fkd", RULE_POINTS, tri)
+    area = 0.5 * dbl[:, None] * RULE_WEIGHTS[None, :]
+    nrm = cross / dbl[:, None]
     out = []
     for _ in range(n_steps):
         w = np.exp(-((pts - c) ** 2).sum(axis=2) / (2 * s * s)) * area  # (P, 7)

@@ -155,12 +155,13 @@ class PatchFrame(NamedTuple):
 
 
 class Surface:
-    """Per-face quadrature data of one mesh (V (n, 3), F (m, 3)) for the layout:
-    centroids, areas, unit normals, the points and area weights of the 7-point rule
-    on every face (the window's and the curvature fit's integrals), a k-d tree of
-    the centroids, and the face adjacency across edges (for the patch's connected
-    region). The integrals once took one point per face, the centroid: an error of
-    order (face / window)^2 that a new tessellation changes. ``adjacency``: the
+    """Per-face data of one mesh (V (n, 3), F (m, 3)) for the layout: centroids and
+    areas, a k-d tree of the centroids, the face adjacency across edges (for the
+    patch's connected region), and the window table (:class:`WindowTable`, built on
+    the device from V and F when the first window is asked for). The window's and
+    the curvature fit's integrals take the 7-point rule on every face (once one point
+    per face, the centroid: an error of order (face / window)^2 that a new
+    tessellation changes). ``adjacency``: the
     face adjacency (:func:`face_adjacency`), when the caller has it (it depends on
     the connectivity only)."""
 
@@ -171,19 +172,7 @@ class Surface:
         cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
         dbl = np.linalg.norm(cross, axis=1)
         self.area = 0.5 * dbl
-        self.normal = np.divide(
-            cross, dbl[:, None], out=np.zeros_like(cross), where=dbl[:, None] > 0
-        )
         self.centroid = (tri[:, 0] + tri[:, 1] + tri[:, 2]) / 3.0
-        # (m, 7, 3) as one matrix product (einsum took 24 ms of the bunny's 66).
-        m = len(faces)
-        self.points = (
-            (tri.transpose(0, 2, 1).reshape(-1, 3) @ RULE_POINTS.T)
-            .reshape(m, 3, 7)
-            .transpose(0, 2, 1)
-            .copy()
-        )
-        self.point_area = self.area[:, None] * RULE_WEIGHTS[None, :]  # (m, 7)
         self.tree = cKDTree(self.centroid)
         self.total_area = float(self.area.sum())
         self.adjacency = face_adjacency(faces, len(vertices)) if adjacency is None else adjacency
