@@ -84,7 +84,8 @@ the band is not refined there. The maps only steer the closed loop's Gauss-Newto
 steps, which the blind re-analysis (on the full quadrature) checks; on the bunny,
 fandisk, tube and coarse sphere (3 keys each) the embeddings took the same
 iterations with the band unrefined in the maps (one tube key 10 -> 9), MRMS within
-0.5%, for 20-30% less embedding time (``benchmarks/results/surface/speed/session21/``)."""
+0.5%; a set of maps 24-49% cheaper, an embedding 5-30%
+(``benchmarks/results/surface/speed/session21/``)."""
 
 
 def _levels(longest, edge):
