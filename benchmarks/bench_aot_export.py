@@ -5,9 +5,9 @@ the Python functions and lowers them to StableHLO before it can look the executa
 (``benchmarks/results/cold_start.md``: about 1.3 s of a warm ``jaxmark detect`` on the
 bunny). ``jax.export`` can keep the lowered module itself: a later process deserializes it
 and calls it, without tracing. This script measures that on the three largest kernels of a
-detection (``detection_ratio._detection_ratio``, ``tail._threshold_saddlepoint``,
-``sampling.face_sums``), wrapped here, in the measuring process only, by replacing the module
-attributes the detection looks up (the library itself is unchanged):
+detection (``detection_ratio._detection_ratio``, ``tail._threshold_saddlepoint`` and the two
+kernels of ``sampling.face_sums``), wrapped here, in the measuring process only, by replacing the
+module attributes the detection looks up (the library itself is unchanged):
 
     python benchmarks/bench_aot_export.py [--reps 3] [--mesh ../shared/meshes/bunny.obj]
 
@@ -96,7 +96,11 @@ def child(mode: str, mesh_path: str, folder: str) -> None:
         tail._threshold_saddlepoint = _exported(
             tail._threshold_saddlepoint, "threshold_saddlepoint", folder
         )
-        sampling.face_sums = _exported(sampling.face_sums, "face_sums", folder, n_dynamic=5)
+        # The face quadrature is two kernels (its rule points, then their moments).
+        sampling.face_points = _exported(sampling.face_points, "face_points", folder, n_dynamic=3)
+        sampling.point_moments = _exported(
+            sampling.point_moments, "point_moments", folder, n_dynamic=7
+        )
     t_import = time.perf_counter() - t0
     tm = Timings().activate()
     with tm.phase("load"):

@@ -34,11 +34,12 @@ from jaxmark.scheme.sampling import (  # noqa: E402
     COEF_CHUNK,
     FACE_CHUNK,
     corner_moments,
-    face_sums,
+    face_points,
     factor_tables,
     patch_coefficients,
     patch_map,
     patch_map_reference,
+    point_moments,
 )
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "meshes"
@@ -70,9 +71,13 @@ def main() -> None:
 
     coef_t, trig_t = (jnp.asarray(t) for t in factor_tables(p.n_high))
     t = time.perf_counter()
-    face_sums.lower(
-        jnp.zeros((COEF_CHUNK, 3, 2)), jnp.zeros((COEF_CHUNK, 3)), 0.5, coef_t, trig_t,
-        p.n_high, float(p.taper),
+    # The reduced path's two kernels: the rule points, then their moments.
+    face_points.lower(
+        jnp.zeros((COEF_CHUNK, 3, 2)), jnp.zeros((COEF_CHUNK, 3)), 0.5, float(p.taper)
+    ).compile()
+    n_points = 7 * COEF_CHUNK
+    point_moments.lower(
+        *[jnp.zeros(n_points)] * 5, coef_t, trig_t, p.n_high
     ).compile()  # fmt: skip
     compile_reduced = time.perf_counter() - t
     t = time.perf_counter()

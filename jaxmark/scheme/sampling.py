@@ -354,69 +354,101 @@ def factor_tables(n_max: int):
     return _TABLES[n_max]
 
 
-def factorized_basis(q, lq, x, n_even, n_max):
-    """The factorized basis at chart points q (F, 2), l = |q|, x = pi l / 2 L_M
-    clipped to pi / 2: P_j(2 t^2 - 1) (F, n_even) and s^k (cos, sin)(k lam)
-    (F, 2 n_max + 1), with phi = pi/2 (1 - l/L_M), t = sin(phi) = cos(x),
-    s = cos(phi) = sin(x) and lam = xi (eqs 32-34). Both analyses' quadratures
-    evaluate their basis here."""
+def basis_point(q, lq, x):
+    """The three numbers the factorized basis takes at chart points q (F, 2), l = |q|,
+    x = pi l / 2 L_M clipped to pi / 2: y = 2 t^2 - 1 and z = s e^{i lam} (its real
+    and imaginary parts), with phi = pi/2 (1 - l/L_M), t = sin(phi) = cos(x),
+    s = cos(phi) = sin(x) and lam = xi (eqs 32-34)."""
     t, s = jnp.cos(x), jnp.sin(x)
     lsafe = jnp.where(lq > 0, lq, 1.0)
     zr = s * jnp.where(lq > 0, q[:, 0] / lsafe, 1.0)
     zi = s * jnp.where(lq > 0, q[:, 1] / lsafe, 0.0)  # s e^{i lam}
-    re, im = jnp.ones_like(s), jnp.zeros_like(s)
+    return 2 * t * t - 1, zr, zi
+
+
+def basis_columns(y, zr, zi, n_even, n_max):
+    """The factorized basis from :func:`basis_point`'s numbers: P_j(y) (N, n_even) and
+    z^k = s^k (cos, sin)(k lam) as the columns [1, Re z, Im z, ..., Re z^n_max,
+    Im z^n_max] (N, 2 n_max + 1)."""
+    re, im = jnp.ones_like(zr), jnp.zeros_like(zr)
     cols = [re]
     for _ in range(n_max):
         re, im = re * zr - im * zi, re * zi + im * zr
         cols += [re, im]
-    return shifted_legendre(2 * t * t - 1, n_even), jnp.stack(cols, axis=-1)
+    return shifted_legendre(y, n_even), jnp.stack(cols, axis=-1)
 
 
-def moment_sums(points, coef, trig_col, n_max):
-    """Reduce a chunk's rule points to the four sums that give the coefficients.
+def factorized_basis(q, lq, x, n_even, n_max):
+    """The factorized basis at chart points q (F, 2) (:func:`basis_point`, then
+    :func:`basis_columns`): P_j(2 t^2 - 1) (F, n_even) and s^k (cos, sin)(k lam)
+    (F, 2 n_max + 1). The embedder's derivative maps evaluate it here, inside one
+    kernel; the coefficients' quadratures take the two steps in two kernels
+    (:func:`point_moments`)."""
+    return basis_columns(*basis_point(q, lq, x), n_even, n_max)
 
-    ``points`` yields, per rule point, (w (F,), u (F,), P_j (F, n_even), g (F, 2 n_max
-    + 1)): the quadrature weight, the height and the factorized basis
-    (:func:`factorized_basis`) at that point of every face. Returns (s_eu (r,), s_e
-    (r,), s_wu (), s_w ()), the sums of w e u, w e, w u and w; the basis e = (P_j @
-    coef) g[:, trig_col] is contracted only at the end (one small matrix product
-    per point instead of r basis values). :func:`coefficients_from_sums` finishes.
+
+@partial(jax.jit, static_argnums=(7,))
+def point_moments(w, u, y, zr, zi, coef, trig_col, n_max):
+    """Reduce rule points to the four sums that give the coefficients.
+
+    Per rule point (N,): the quadrature weight w, the height u and the basis' numbers
+    (:func:`basis_point`). Returns (s_eu (r,), s_e (r,), s_wu (), s_w ()), the sums of
+    w e u, w e, w u and w; the basis e = (P_j @ coef) z^k[:, trig_col] is contracted
+    only at the end (one (N, 2 n_even) by (N, 2 n_max + 1) matrix product instead of
+    r basis values a point). :func:`coefficients_from_sums` finishes.
+
+    A kernel of its own, fed by the quadrature's point kernel, because XLA:CPU fuses
+    each of the 2 n_max + 1 columns of z^k with everything upstream of it (the chart,
+    its arctangent, the sines): inside one kernel the points' transcendentals were
+    evaluated once per column, 2.5x the work of the whole quadrature
+    (``benchmarks/results/surface/speed/session22/``).
     """
     n_even = coef.shape[0]
-    mom = jnp.zeros((2 * n_even, 2 * n_max + 1))
-    s_wu, s_w = jnp.zeros(()), jnp.zeros(())
-    for w, u, pj, g in points:
-        a = jnp.concatenate([pj * (w * u)[:, None], pj * w[:, None]], axis=1)  # (F, 2 n_even)
-        mom = mom + a.T @ g
-        s_wu = s_wu + w @ u
-        s_w = s_w + w.sum()
+    pj, g = basis_columns(y, zr, zi, n_even, n_max)
+    a = jnp.concatenate([pj * (w * u)[:, None], pj * w[:, None]], axis=1)  # (N, 2 n_even)
+    mom = a.T @ g
     s_eu = jnp.sum(coef * mom[:n_even, trig_col], axis=0)
     s_e = jnp.sum(coef * mom[n_even:, trig_col], axis=0)
-    return s_eu, s_e, s_wu, s_w
+    return s_eu, s_e, w @ u, w.sum()
 
 
 def coefficients_from_sums(parts) -> np.ndarray:
     """The coefficients of tau (u - u_bar), (s_eu - s_e s_wu / s_w) / 2 pi, from the
-    chunks' :func:`moment_sums` added in their fixed order (bit-reproducible)."""
+    chunks' :func:`point_moments` added in their fixed order (bit-reproducible)."""
     s_eu, s_e, s_wu, s_w = (sum(np.asarray(p[j]) for p in parts) for j in range(4))
     return (s_eu - s_e * (s_wu / s_w)) / (2 * np.pi)
 
 
-@partial(jax.jit, static_argnums=(5, 6))
+@partial(jax.jit, static_argnums=(3,))
+def face_points(xy, uc, radius, width):
+    """The rule points of one chunk of faces, as :func:`point_moments` takes them
+    ((7 F,) each, rule point by rule point)."""
+    p0, p1, p2 = xy[:, 0], xy[:, 1], xy[:, 2]
+    a_xy = _signed_area(p0, p1, p2)
+    out = []
+    for beta, weight in zip(RULE_POINTS, RULE_WEIGHTS, strict=True):
+        q = beta[0] * p0 + beta[1] * p1 + beta[2] * p2
+        lq, x, w = point_weight(q, a_xy, weight, radius, width)
+        u = beta[0] * uc[:, 0] + beta[1] * uc[:, 1] + beta[2] * uc[:, 2]
+        out.append((w, u, *basis_point(q, lq, jnp.minimum(x, 0.5 * np.pi))))
+    return tuple(jnp.concatenate(t) for t in zip(*out, strict=True))
+
+
 def face_sums(xy, uc, radius, coef, trig_col, n_max, width):
     """The face quadrature of one chunk of faces, reduced to the sums that give
-    the coefficients directly (detection needs no B).
+    the coefficients directly (detection needs no B): two kernels, the rule points'
+    numbers (:func:`face_points`) and their moments (:func:`point_moments`).
 
     The basis is factorized (see :func:`_factor_tables`), so that the sum over
-    the chunk's quadrature points is one small matrix product per rule point,
-    sum_q a_q P_j(2 t_q^2 - 1) g_c(q) (7 x 2 by 25), rather than r = 91 basis
-    values per point; the r coefficients are contracted from it at the end.
+    the chunk's quadrature points is one small matrix product,
+    sum_q a_q P_j(2 t_q^2 - 1) g_c(q) (2 n_even by 2 n_max + 1), rather than r = 90
+    basis values per point; the r coefficients are contracted from it at the end.
 
     Args:
         xy: (F, 3, 2) parameter-plane corners (padding faces: all zero).
         uc: (F, 3) u at the corners.
         radius: L_M. coef, trig_col: :func:`factor_tables` of n_max.
-        n_max (static): N_H. width (static): the taper's share of L_M.
+        n_max: N_H. width: the taper's share of L_M.
 
     Returns:
         (s_eu (r,), s_e (r,), s_wu (), s_w ()): sum_q w e(q) u(q), sum_q w e(q),
@@ -424,18 +456,7 @@ def face_sums(xy, uc, radius, coef, trig_col, n_max, width):
         in :func:`corner_moments` and u linear in each face; the coefficients are
         (s_eu - s_e s_wu / s_w) / 2 pi summed over chunks, which is B @ u.
     """
-    p0, p1, p2 = xy[:, 0], xy[:, 1], xy[:, 2]
-    a_xy = _signed_area(p0, p1, p2)
-    n_even = coef.shape[0]
-
-    def points():
-        for beta, weight in zip(RULE_POINTS, RULE_WEIGHTS, strict=True):
-            q = beta[0] * p0 + beta[1] * p1 + beta[2] * p2
-            lq, x, w = point_weight(q, a_xy, weight, radius, width)
-            pj, g = factorized_basis(q, lq, jnp.minimum(x, 0.5 * np.pi), n_even, n_max)
-            yield w, beta[0] * uc[:, 0] + beta[1] * uc[:, 1] + beta[2] * uc[:, 2], pj, g
-
-    return moment_sums(points(), coef, trig_col, n_max)
+    return point_moments(*face_points(xy, uc, radius, float(width)), coef, trig_col, n_max)
 
 
 def patch_coefficients(

@@ -52,10 +52,11 @@ from jaxmark.scheme.sampling import (
     RULE_POINTS,
     RULE_WEIGHTS,
     PatchMap,
+    basis_columns,
+    basis_point,
     coefficients_from_sums,
     factor_tables,
-    factorized_basis,
-    moment_sums,
+    point_moments,
     point_weight,
     sub_triangles,
 )
@@ -146,41 +147,39 @@ def _point(beta, xs, frame, width):
     return w, u, q, l, jnp.minimum(x, 0.5 * np.pi)
 
 
-@partial(jax.jit, static_argnums=(4, 5))
+@partial(jax.jit, static_argnums=(2,))
+def _rule_points(xs, frame, width):
+    """The rule points of one chunk of faces (corners xs (F, 3, 3)), as
+    :func:`~jaxmark.scheme.sampling.point_moments` takes them: the weight, the height
+    and the basis' numbers ((7 F,) each, rule point by rule point)."""
+    out = []
+    for beta, weight in zip(RULE_POINTS, RULE_WEIGHTS, strict=True):
+        w, u, q, l, x = _point(beta, xs, frame, width)
+        out.append((w * weight, u, *basis_point(q, l, x)))
+    return tuple(jnp.concatenate(t) for t in zip(*out, strict=True))
+
+
 def face_sums(xs, frame, coef, trig_col, n_max, width):
-    """The quadrature of one chunk of faces, reduced to four sums.
+    """The quadrature of one chunk of faces, reduced to four sums: two kernels, the
+    rule points (:func:`_rule_points`) and their moments
+    (:func:`~jaxmark.scheme.sampling.point_moments`; why two: its docstring).
 
     Args:
         xs: (F, 3, 3) corner positions in the normalized frame (padding faces:
             all corners at one point outside the patch).
         frame: (14,) c, e1, e2, nu, k, L_M. coef, trig_col: :func:`factor_tables`.
-        n_max (static): N_H. width (static): the taper's share of L_M.
+        n_max: N_H. width: the taper's share of L_M.
 
     Returns:
         (s_eu (r,), s_e (r,), s_wu (), s_w ()): sums over the quadrature points of
         w e u, w e, w u and w; the coefficients are (s_eu - s_e s_wu / s_w) / 2 pi
         summed over chunks.
     """
-    n_even = coef.shape[0]
-
-    def points():
-        for beta, weight in zip(RULE_POINTS, RULE_WEIGHTS, strict=True):
-            w, u, q, l, x = _point(beta, xs, frame, width)
-            yield (w * weight, u, *factorized_basis(q, l, x, n_even, n_max))
-
-    return moment_sums(points(), coef, trig_col, n_max)
+    return point_moments(*_rule_points(xs, frame, float(width)), coef, trig_col, n_max)
 
 
-def _basis(q, radius, n_even, n_max):
-    """The factorized basis at chart points q (F, 2) of a patch of radius L_M:
-    (P_j(2 t^2 - 1) (F, n_even), g (F, 2 n_max + 1)), a function of q alone."""
-    l = jnp.hypot(q[:, 0], q[:, 1])
-    return factorized_basis(q, l, jnp.minimum(0.5 * np.pi * l / radius, 0.5 * np.pi), n_even, n_max)
-
-
-@partial(jax.jit, static_argnums=(6, 7))
 def face_jet(xs, tangents, frame, ubar, coef, trig_col, n_max, width):
-    """The derivatives of one chunk's quadrature, in one pass.
+    """The derivatives of one chunk's quadrature, in one pass over its rule points.
 
     The integrand at a rule point depends on the vertices and on the patch frame
     only through four scalars: the weight w, the height u and the chart point q.
@@ -189,7 +188,10 @@ def face_jet(xs, tangents, frame, ubar, coef, trig_col, n_max, width):
     two directions of q and the chain rule is applied to it (forward mode through
     the basis in every direction cost 5-8x more). With the patch's mean height ubar
     given (:func:`face_sums`, a first pass), the two sums the coefficients take,
-    s_eu - ubar s_e = sum e w (u - ubar), are differentiated as one.
+    s_eu - ubar s_e = sum e w (u - ubar), are differentiated as one. Two kernels,
+    for the reason :func:`~jaxmark.scheme.sampling.point_moments` gives: the rule
+    points' scalars, their tangents and the basis' numbers (:func:`_jet_points`),
+    then the basis and the sums (:func:`_jet_sums`).
 
     Args:
         xs: (F, 3, 3) corners; tangents: (F, 3, 3, 3), tangents[:, i] the motion of
@@ -203,15 +205,31 @@ def face_jet(xs, tangents, frame, ubar, coef, trig_col, n_max, width):
         frame: (d h (r, 13), d s_wu (13,), d s_w (13,)), the same of the chunk's sums
         with respect to c, e1, e2, nu, k.
     """
-    n_even = coef.shape[0]
-    r = coef.shape[1]
-    f_n = xs.shape[0]
+    numbers, weights, (wu_d, w_d, ds_wu, ds_w) = _jet_points(
+        xs, tangents, frame, ubar, float(width)
+    )
+    h_d, d_h = _jet_sums(numbers, weights, coef, trig_col, n_max)
+    return (h_d, wu_d, w_d), (d_h, ds_wu, ds_w)
+
+
+@partial(jax.jit, static_argnums=(4,))
+def _jet_points(xs, tangents, frame, ubar, width):
+    """:func:`face_jet`'s first kernel. Per rule point (stacked on a leading axis of 7):
+    the basis' numbers (y, Re z, Im z) and their derivatives along q_x and q_y, (3, F)
+    and (2, 3, F); the weights the basis and its two derivatives take in each face's
+    three vertex directions (3, 3, F) and in the frame's 13 (3, 13, F). And the sums
+    that need no basis: d wu (F, 3), d w (F, 3), d s_wu (13,), d s_w (13,)."""
     head, tail = frame[:13], frame[13:]
     radius = frame[13]
     t_vert = jnp.moveaxis(tangents, 1, 0)  # (3, F, 3, 3)
-    d_h, ds_wu, ds_w = jnp.zeros((13, r)), jnp.zeros(13), jnp.zeros(13)
-    h_d, wu_d, w_d = jnp.zeros((3, f_n, r)), jnp.zeros((3, f_n)), jnp.zeros((3, f_n))
-    unit = jnp.broadcast_to(jnp.eye(2)[:, None, :], (2, f_n, 2))  # d q / d q_x, d q / d q_y
+    wu_d, w_d = 0.0, 0.0
+    ds_wu, ds_w = 0.0, 0.0
+    numbers, weights = [], []
+
+    def basis_numbers(q):
+        l = jnp.hypot(q[:, 0], q[:, 1])
+        return jnp.stack(basis_point(q, l, jnp.minimum(0.5 * np.pi * l / radius, 0.5 * np.pi)))
+
     for k in range(len(RULE_WEIGHTS)):
 
         def scalars(y, h, beta=RULE_POINTS[k], rw=RULE_WEIGHTS[k]):
@@ -224,26 +242,44 @@ def face_jet(xs, tangents, frame, ubar, coef, trig_col, n_max, width):
         _, lin_h = jax.linearize(lambda h, f=scalars: f(xs, h), head)
         dw_v, du_v, dq_v = jax.vmap(lin_x)(t_vert)  # (3, F, ..)
         dw_f, du_f, dq_f = jax.vmap(lin_h)(jnp.eye(13))
-        (pj, g), blin = jax.linearize(lambda qq: _basis(qq, radius, n_even, n_max), q)
-        dpj, dg = jax.vmap(blin)(unit)  # (2, F, n_even), (2, F, 2 n_max + 1)
+        nums, dq = jax.linearize(basis_numbers, q)
+        d_nums = jnp.stack([dq(jnp.broadcast_to(e, q.shape)) for e in jnp.eye(2)])  # (2, 3, F)
+        wc = w * (u - ubar)
+        # Along q_x, q_y and as the basis itself, per direction.
+        vert = jnp.stack([dq_v[..., 0] * wc, dq_v[..., 1] * wc, dw_v * (u - ubar) + w * du_v])
+        fr = jnp.stack([dq_f[..., 0] * wc, dq_f[..., 1] * wc, dw_f * (u - ubar) + w * du_f])
+        numbers.append((nums, d_nums))
+        weights.append((vert, fr))
+        wu_d = wu_d + dw_v * u + w * du_v
+        w_d = w_d + dw_v
+        ds_wu = ds_wu + (dw_f * u + w * du_f).sum(axis=1)
+        ds_w = ds_w + dw_f.sum(axis=1)
+    stack = [jnp.stack(t) for t in zip(*numbers, strict=True)]
+    return stack, [jnp.stack(t) for t in zip(*weights, strict=True)], (wu_d.T, w_d.T, ds_wu, ds_w)
+
+
+@partial(jax.jit, static_argnums=(4,))
+def _jet_sums(numbers, weights, coef, trig_col, n_max):
+    """:func:`face_jet`'s second kernel: the basis and its derivatives along q at
+    every rule point from :func:`_jet_points`' numbers, summed with its weights:
+    (d h (F, 3, r), d h of the frame (r, 13))."""
+    (nums, d_nums), (vert, fr) = numbers, weights
+    n_even = coef.shape[0]
+    r = coef.shape[1]
+    h_d, d_h = jnp.zeros((3, nums.shape[2], r)), jnp.zeros((13, r))
+    for k in range(nums.shape[0]):
+        (pj, g), blin = jax.linearize(lambda n: basis_columns(*n, n_even, n_max), nums[k])
+        dpj, dg = jax.vmap(blin)(d_nums[k])  # (2, F, n_even), (2, F, 2 n_max + 1)
         # The basis at each point (F, r) and its derivatives along q (2, F, r).
         pc, gc = pj @ coef, g[:, trig_col]
         basis = pc * gc
         bx = (dpj[0] @ coef) * gc + pc * dg[0][:, trig_col]
         by = (dpj[1] @ coef) * gc + pc * dg[1][:, trig_col]
-        wc = w * (u - ubar)
-        # The frame's 13 directions: matrix products over the faces.
-        dwc_f = dw_f * (u - ubar) + w * du_f  # (13, F)
-        d_h = d_h + (dq_f[..., 0] * wc) @ bx + (dq_f[..., 1] * wc) @ by + dwc_f @ basis
-        ds_wu = ds_wu + (dw_f * u + w * du_f).sum(axis=1)
-        ds_w = ds_w + dw_f.sum(axis=1)
-        # Each face's terms along its three vertex directions.
-        dwc_v = dw_v * (u - ubar) + w * du_v  # (3, F)
-        h_d = h_d + ((dq_v[..., 0] * wc)[..., None] * bx + (dq_v[..., 1] * wc)[..., None] * by
-                     + dwc_v[..., None] * basis)  # fmt: skip
-        wu_d = wu_d + dw_v * u + w * du_v
-        w_d = w_d + dw_v
-    return (jnp.moveaxis(h_d, 0, 1), wu_d.T, w_d.T), (d_h.T, ds_wu, ds_w)
+        a, b, c = fr[k]  # (13, F) each: the frame's 13 directions, matrix products
+        d_h = d_h + a @ bx + b @ by + c @ basis
+        a, b, c = vert[k]  # (3, F) each: each face's terms along its vertex directions
+        h_d = h_d + a[..., None] * bx + b[..., None] * by + c[..., None] * basis
+    return jnp.moveaxis(h_d, 0, 1), d_h.T
 
 
 def _chunks(xs_all, frame, size=FACE_CHUNK):
