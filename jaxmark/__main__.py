@@ -1,7 +1,5 @@
 """``python -m jaxmark ...``: the same command line as ``jaxmark ...`` (:mod:`jaxmark.cli`)."""
 
-import sys
+from jaxmark.cli import run
 
-from jaxmark.cli import main
-
-sys.exit(main())
+run()

@@ -22,6 +22,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
+import os
 import sys
 import time
 from pathlib import Path
@@ -391,5 +393,24 @@ def main(argv=None) -> int:
     return 0
 
 
+def run() -> None:
+    """The command line as a process (the ``jaxmark`` script, ``python -m jaxmark``):
+    :func:`main`, then the process ends without the interpreter's teardown, once
+    logging, stdout and stderr are flushed. Everything a command writes is closed and
+    renamed into place, and every compiled kernel is in the persistent cache, before
+    :func:`main` returns; the teardown (JAX's backends, XLA's thread pools, the
+    arrays' destructors) took 0.4-0.5 s of a 5 s ``jaxmark detect`` on the bunny
+    (``benchmarks/results/cold_start.md``). An exception out of :func:`main` still
+    ends the process the ordinary way, with its traceback."""
+    code = main()
+    logging.shutdown()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe: nothing more can reach it
+            pass
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    run()

@@ -119,3 +119,30 @@ def test_embed_refuses_to_overwrite(files, capsys):
     assert main(["embed", str(src), str(out), "--key", "x", *SMALL]) == 2
     assert "exists" in capsys.readouterr().err
     assert out.read_bytes() == before
+
+
+def test_process_exit_status_and_output_survive_the_fast_exit(files, tmp_path):
+    """``python -m jaxmark`` ends without the interpreter's teardown (:func:`jaxmark.cli.run`):
+    its exit status is still main's (0, and 2 with one line on stderr for a bad input), and
+    its output reaches a pipe in full."""
+    import os
+    import subprocess
+    import sys
+
+    d, src, out, keyfile = files
+    env = {k: v for k, v in os.environ.items() if not k.startswith("JAX_")}
+    env["JAXMARK_CACHE_DIR"] = "off"
+
+    def jaxmark(*args):
+        return subprocess.run(
+            [sys.executable, "-m", "jaxmark", *args],
+            env=env, capture_output=True, text=True, timeout=600,
+        )  # fmt: skip
+
+    ok = jaxmark("detect", str(out), "--key-file", str(keyfile), "--json", *SMALL)
+    assert ok.returncode == 0, ok.stderr
+    assert json.loads(ok.stdout)["watermarked"] is True
+    bad = jaxmark("detect", str(tmp_path / "missing.obj"), "--key", "k")
+    assert bad.returncode == 2
+    assert bad.stdout == "" and len(bad.stderr.strip().splitlines()) == 1
+    assert "missing.obj" in bad.stderr
