@@ -163,8 +163,11 @@ def window_jacobian(near, win, point, direction, reference, radius):
         return window_head(cw + (o[0] - cw @ nu) * nu, o[1:4], point, direction, reference)
 
     head, dh = head_of(o), jax.jacfwd(head_of)(o)  # (12,), (12, 4)
-    jn, jw = (jnp.einsum("to,opcd->tpcd", dh, j) for j in (jn, jw))
-    return head, _along(jn, near[2]), _along(jw, win[2])
+    # Along the corners' directions first, then the head's rows: the (12, P, 3, 3)
+    # product in between was the largest array of the kernel (57 MB for a window of
+    # most of the bunny).
+    jn, jw = (jnp.einsum("to,opc->tpc", dh, _along(j, d)) for j, d in ((jn, near[2]), (jw, win[2])))
+    return head, jn, jw
 
 
 @jax.jit
