@@ -378,15 +378,6 @@ def basis_columns(y, zr, zi, n_even, n_max):
     return shifted_legendre(y, n_even), jnp.stack(cols, axis=-1)
 
 
-def factorized_basis(q, lq, x, n_even, n_max):
-    """The factorized basis at chart points q (F, 2) (:func:`basis_point`, then
-    :func:`basis_columns`): P_j(2 t^2 - 1) (F, n_even) and s^k (cos, sin)(k lam)
-    (F, 2 n_max + 1). The embedder's derivative maps evaluate it here, inside one
-    kernel; the coefficients' quadratures take the two steps in two kernels
-    (:func:`point_moments`)."""
-    return basis_columns(*basis_point(q, lq, x), n_even, n_max)
-
-
 @partial(jax.jit, static_argnums=(7,))
 def point_moments(w, u, y, zr, zi, coef, trig_col, n_max):
     """Reduce rule points to the four sums that give the coefficients.

@@ -147,7 +147,13 @@ def test_factorized_basis_matches_recursion(n_max):
     table, against the (n, m) recursion, up to the poles of phi."""
     import jax.numpy as jnp
 
-    from jaxmark.scheme.sampling import analysed_basis, factor_tables, shifted_legendre
+    from jaxmark.scheme.sampling import (
+        analysed_basis,
+        basis_columns,
+        basis_point,
+        factor_tables,
+        shifted_legendre,
+    )
 
     coef, trig_col = factor_tables(n_max)
     rng = np.random.default_rng(n_max)
@@ -164,6 +170,21 @@ def test_factorized_basis_matches_recursion(n_max):
     # Relative to the largest value (about sqrt(2 n_max + 1) and more for the sectoral terms).
     scale = np.abs(ref).max()
     np.testing.assert_allclose((pj @ coef) * g[:, trig_col], ref, rtol=0, atol=3e-13 * scale)
+    # The quadratures' own path: the chart point q = l (cos lam, sin lam) with
+    # x = pi/2 - phi (l = x here, any radius), through basis_point and basis_columns.
+    x = 0.5 * np.pi - phi
+    q = np.stack([x * np.cos(lam), x * np.sin(lam)], 1)
+    q[0] = 0.0  # the pole phi = 0 ... l = pi/2; the centre (l = 0) too
+    x[0] = 0.0
+    lam0, phi0 = np.r_[0.0, lam[1:]], np.r_[0.5 * np.pi, phi[1:]]
+    ref0 = np.asarray(analysed_basis(jnp.asarray(lam0), jnp.asarray(phi0), n_max))
+    pj2, g2 = (
+        np.asarray(a)
+        for a in basis_columns(
+            *basis_point(jnp.asarray(q), jnp.asarray(x), jnp.asarray(x)), coef.shape[0], n_max
+        )
+    )
+    np.testing.assert_allclose((pj2 @ coef) * g2[:, trig_col], ref0, rtol=0, atol=3e-13 * scale)
 
 
 @pytest.mark.parametrize("holes", [False, True])
