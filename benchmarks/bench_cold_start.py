@@ -293,6 +293,9 @@ def summarize(records: list[dict]) -> list[dict]:
             "cache_read_s": tmed(lambda t: t["jax"]["cache_read_s"]),
             "compiles": tmed(lambda t: t["jax"]["compiles"]),
             "cache_hits": tmed(lambda t: t["jax"]["cache_hits"]),
+            # jaxmark.kernel_cache's executables (neither traced, lowered nor in JAX's cache)
+            "executables_loaded": tmed(lambda t: t["jax"].get("executables_loaded", 0)),
+            "executables_load_s": tmed(lambda t: t["jax"].get("executables_load_s", 0.0)),
             "load_average": [min(r["load_average_before"][0] for r in rs),
                              max(r["load_average_after"][0] for r in rs)],
             "results_identical": len({_result(r["stdout"]) for r in rs}) == 1,
@@ -329,13 +332,15 @@ def markdown(data: dict) -> str:
             )  # fmt: skip
             + f"{m['cores']} cores ({m['cpu']}), Python {m['python']}; `{run_record['command']}`"
             "\n\n| command | cache | wall s | start s | import s | load s | work s | "
-            "(trace / lower / compile s, compiles) | save s | load avg | same result |\n"
+            "(trace / lower / compile s, compiles; executables read s, count) | save s | load avg "
+            "| same result |\n"
             "|---|---|---:|---:|---:|---:|---:|---|---:|---|---|\n"
         )
         for r in summarize(run_record["records"]):
             jx = (
                 f"{_fmt(r['trace_s'])} / {_fmt(r['lower_s'])} / {_fmt(r['compile_s'])}, "
-                f"{r['compiles']:.0f}"
+                f"{r['compiles']:.0f}; {_fmt(r.get('executables_load_s') or 0.0)}, "
+                f"{r.get('executables_loaded') or 0:.0f}"
                 if r["trace_s"] is not None
                 else ""
             )

@@ -14,7 +14,10 @@ The command then prints one line on stderr when it ends::
 * ``jax``: what JAX reported (``jax.monitoring``) during the phases, summed: tracing the
   Python functions (``trace_s``), lowering them to StableHLO (``lower_s``), XLA's compile or
   the persistent cache's load (``compile_s``, which includes ``cache_read_s``), and the
-  cache's hits and misses. This time is inside ``work``; the rest of ``work`` is the work.
+  cache's hits and misses, and the kernels :mod:`jaxmark.kernel_cache` read from its
+  folder (``executables_loaded``, ``executables_load_s``: these are neither traced,
+  lowered nor looked up in JAX's cache). This time is inside ``work``; the rest of
+  ``work`` is the work.
 """
 
 from __future__ import annotations
@@ -31,11 +34,13 @@ _EVENTS = {
     "/jax/core/compile/jaxpr_to_mlir_module_duration": "lower_s",
     "/jax/core/compile/backend_compile_duration": "compile_s",
     "/jax/compilation_cache/cache_retrieval_time_sec": "cache_read_s",
+    "/jaxmark/kernel_cache/load_duration": "executables_load_s",
 }
 _COUNTS = {
     "/jax/core/compile/backend_compile_duration": "compiles",
     "/jax/compilation_cache/cache_hits": "cache_hits",
     "/jax/compilation_cache/cache_misses": "cache_misses",
+    "/jaxmark/kernel_cache/load_duration": "executables_loaded",
 }
 
 _current: Timings | None = None

@@ -52,7 +52,30 @@ def test_detect_identical_with_and_without_the_cache(mesh_file, tmp_path):
     assert first.stdout == off and warm.stdout == off
     assert "d_low" in json.loads(off)
     report = json.loads(warm.stderr.split("jaxmark timings: ", 1)[1].splitlines()[0])
-    assert report["jax"]["cache_hits"] > 0 and report["jax"]["cache_misses"] == 0
+    assert report["jax"]["cache_misses"] == 0
+    # The kernels the first run compiled are read back whole (jaxmark.kernel_cache).
+    assert any((tmp_path / "xla-executables").iterdir())
+    assert report["jax"]["executables_loaded"] > 0
+
+
+def test_executables_are_written_when_only_jaxs_cache_has_the_kernels(mesh_file, tmp_path):
+    """With JAX's cache warm and the executables folder gone, a run writes whole
+    executables again (an executable JAX's cache loaded would not serialize whole): the
+    next run reads them, keeps them, and prints the same as a run with no cache."""
+    args = ["detect", str(mesh_file), "--key", KEY, "--json", *SMALL, "--timings"]
+    cache, exe = tmp_path / "xla", tmp_path / "xla-executables"
+    want = _jaxmark(args, "off", tmp_path).stdout
+    _jaxmark(args, cache, tmp_path)
+    names = sorted(p.name for p in exe.iterdir())
+    for p in exe.iterdir():
+        p.unlink()
+    again = _jaxmark(args, cache, tmp_path)
+    assert sorted(p.name for p in exe.iterdir()) == names
+    last = _jaxmark(args, cache, tmp_path)
+    report = json.loads(last.stderr.split("jaxmark timings: ", 1)[1].splitlines()[0])
+    assert report["jax"]["executables_loaded"] == len(names)
+    assert sorted(p.name for p in exe.iterdir()) == names  # none failed its first call
+    assert again.stdout == want and last.stdout == want
 
 
 def test_embed_identical_with_and_without_the_cache(mesh_file, tmp_path):

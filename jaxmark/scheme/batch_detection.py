@@ -16,6 +16,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxmark.kernel_cache import kernel
 from jaxmark.scheme import lattice as _lattice
 from jaxmark.scheme.bands import band_masks, check_bands, n_max_from
 from jaxmark.scheme.h0_sequences import (
@@ -141,7 +142,7 @@ def _block_kernel(consts, n_candidates, w_rows, block_size):
     return out[0], out[1]
 
 
-@functools.partial(jax.jit, static_argnames=("n_low", "n_high", "block_size", "n_seq"))
+@functools.partial(kernel, static_argnames=("n_low", "n_high", "block_size", "n_seq"))
 def _batch_random(coeffs, seed, c, t_min, cap, *, n_low, n_high, block_size, n_seq):
     k, n_coef = coeffs.shape
     low, high = band_masks(n_max_from(n_coef), n_low, n_high)
@@ -163,7 +164,7 @@ def _batch_random(coeffs, seed, c, t_min, cap, *, n_low, n_high, block_size, n_s
     return dl.reshape(-1)[:n_seq], dh.reshape(-1)[:n_seq]
 
 
-@functools.partial(jax.jit, static_argnames=("n_low", "n_high", "block_size"))
+@functools.partial(kernel, static_argnames=("n_low", "n_high", "block_size"))
 def _batch_array(coeffs, w_batch, c, t_min, cap, *, n_low, n_high, block_size):
     k, n_coef = coeffs.shape
     n_seq = w_batch.shape[0]

@@ -53,10 +53,10 @@ from __future__ import annotations
 
 import functools
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxmark.kernel_cache import kernel
 from jaxmark.scheme.bands import band_masks, n_max_from
 from jaxmark.scheme.lattice import embed_coefficients, log_ratio
 
@@ -79,7 +79,7 @@ def _f64(x):
     return jnp.asarray(x, dtype=jnp.float64)
 
 
-@jax.jit
+@kernel
 def compand(u, floor, ref):
     """h(u) (module docstring) for floor u0 > 0 and reference r > 0; exact zeros
     stay zero. Any shapes that broadcast; float64."""
@@ -89,7 +89,7 @@ def compand(u, floor, ref):
     return jnp.where(u == 0.0, 0.0, jnp.where(u < 0.0, -h, h))
 
 
-@jax.jit
+@kernel
 def expand(h, floor, ref):
     """The inverse of :func:`compand` on |h| >= r: sign(h) u0 sinh(log(|h| / r));
     zeros stay zero. Below the floor h carries u to about 1e-16 u0 absolute (h is
@@ -107,7 +107,7 @@ LOG_H_MAX = 700.0
 """|u| / U1 - 1 is clipped here, so that h stays finite (exp(700) ~ 1e304)."""
 
 
-@jax.jit
+@kernel
 def compand_ceiling(u, ceiling):
     """h(u) of the ceiling (module docstring): u itself where |u| <= U1, sign(u) U1
     exp(|u| / U1 - 1) above; exact zeros stay zero. Any shapes; float64."""
@@ -118,7 +118,7 @@ def compand_ceiling(u, ceiling):
     return jnp.where(u < 0.0, -h, h)
 
 
-@jax.jit
+@kernel
 def expand_ceiling(h, ceiling):
     """The inverse of :func:`compand_ceiling`: h where |h| <= U1, sign(h) U1 (1 +
     log(|h| / U1)) above."""
@@ -163,7 +163,7 @@ def detector_coefficients(coeffs, params):
     return jnp.where(low, h, _f64(coeffs))
 
 
-@functools.partial(jax.jit, static_argnames=("floored", "capped"))
+@functools.partial(kernel, static_argnames=("floored", "capped"))
 def _embed_companded(u, w, c, t_min, floor, low, cap, floored, capped):
     """The low band's targets through the compander: the floor's h (``floored``), then
     the ceiling at ``cap`` (``capped``: U1 alone, or h(U1) in the floor's h); the paper's
@@ -197,7 +197,7 @@ def _lattice_rule(u, w, c, params):
     )
 
 
-@functools.partial(jax.jit, static_argnames=("floor",))
+@functools.partial(kernel, static_argnames=("floor",))
 def _compensate(u, t, moved, c, alpha, floor, ref):
     """u moved ``alpha`` of the way to its target t in the lattice's scale: log|h| of
     the companded low band (log|u| elsewhere, the paper's relative lattice). Only

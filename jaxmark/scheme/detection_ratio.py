@@ -33,6 +33,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxmark.kernel_cache import kernel
 from jaxmark.scheme import lattice as _lattice
 from jaxmark.scheme.bands import band_masks, check_bands, n_max_from
 from jaxmark.scheme.gaussian import gaussian_log_pfa
@@ -87,7 +88,7 @@ def _residual_ratio(coeffs, w, c, t_min):
     return ratio, qu, z, in_lattice
 
 
-@jax.jit
+@kernel
 def quantization_residuals(coeffs, w, c, t_min):
     """qu (eq. 55), z (eq. 58), v (eq. 60) and the mask |u'(1 - c w)| >= t_min.
 
@@ -135,7 +136,7 @@ def _band_stats(a, ratio, sel, c, mean, pfa_model):
     return d, jnp.exp(log_pfa), log_pfa / LN10, count, sigma
 
 
-@functools.partial(jax.jit, static_argnames=("n_low", "n_high", "pfa_model"))
+@functools.partial(kernel, static_argnames=("n_low", "n_high", "pfa_model"))
 def _detection_ratio(coeffs, w, c, t_min, mean, cap, *, n_low, n_high, pfa_model):
     n_max = n_max_from(coeffs.shape[-1])
     low, high = band_masks(n_max, n_low, n_high)

@@ -11,10 +11,10 @@ because D is a weighted mean of bounded variables with a much lighter tail.
 
 from __future__ import annotations
 
-import jax
 import jax.numpy as jnp
 from jax.scipy.special import ndtri
 
+from jaxmark.kernel_cache import kernel
 from jaxmark.scheme.normal import LN10, inverse_log_ndtr, log_ndtr
 from jaxmark.scheme.tail import h0_v_moments
 
@@ -56,19 +56,19 @@ def gaussian_log_pfa(d, sigma, mean):
     return log_ndtr(-(_f64(d) - mean) / _f64(sigma))
 
 
-@jax.jit
+@kernel
 def false_alarm_probability(d, sigma, mean=0.5):
     """Pfa = P(D >= d | H0) = Phi(-(d - mean) / sigma) (eq. 68, Gaussian H0). Broadcasts."""
     return jnp.exp(gaussian_log_pfa(d, sigma, mean))
 
 
-@jax.jit
+@kernel
 def log10_false_alarm_probability(d, sigma, mean=0.5):
     """log10 Pfa, via log_ndtr: exact (relative 1e-15) down to 1e-300 and far below."""
     return gaussian_log_pfa(d, sigma, mean) / LN10
 
 
-@jax.jit
+@kernel
 def threshold_for_pfa(pfa, sigma, mean=0.5):
     """T with P(D >= T | H0) = pfa under the Gaussian model: mean - sigma * ndtri(pfa).
 
@@ -78,7 +78,7 @@ def threshold_for_pfa(pfa, sigma, mean=0.5):
     return mean - _f64(sigma) * ndtri(_f64(pfa))
 
 
-@jax.jit
+@kernel
 def threshold_for_log10_pfa(log10_pfa, sigma, mean=0.5):
     """T with log10 P(D >= T | H0) = log10_pfa (any value <= 0, e.g. -400)."""
     x = inverse_log_ndtr(_f64(log10_pfa) * LN10)

@@ -17,6 +17,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxmark.kernel_cache import kernel
 from jaxmark.scheme import keys as _keys
 
 __all__ = [
@@ -108,7 +109,7 @@ class RandomWatermarks:
         return _materialize(self.seed, start, stop - start, self.n_patches, self.n_max)
 
 
-@functools.partial(jax.jit, static_argnums=(2, 3, 4))
+@functools.partial(kernel, static_argnums=(2, 3, 4))
 def _materialize(seed, start, count, n_patches, n_max):
     n_coef = (n_max + 1) ** 2
     patch = jnp.repeat(jnp.arange(n_patches), n_coef)

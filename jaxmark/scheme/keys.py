@@ -39,6 +39,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxmark.kernel_cache import kernel
 from jaxmark.spheroidal.legendre import degrees_orders, n_coefs, symmetric_mask
 
 __all__ = [
@@ -189,7 +190,7 @@ def key_streams(key) -> KeyStreams:
     return KeyStreams(*_fold_streams(as_key(key)))
 
 
-@jax.jit
+@kernel
 def _fold_streams(key):
     """The streams of :func:`key_streams`, one compiled kernel."""
     return tuple(jax.random.fold_in(key, i) for i in range(len(STREAM_NAMES)))
@@ -209,7 +210,7 @@ def watermark_sequence(streams: KeyStreams, n_patches: int, n_max: int) -> jax.A
     return _sequence(streams.watermark, jax.device_put(watermark_mask(n_max)), int(n_patches))
 
 
-@partial(jax.jit, static_argnums=2)
+@partial(kernel, static_argnums=2)
 def _sequence(key, mask, n_patches):
     """The draw and the mask of :func:`watermark_sequence`, one compiled kernel."""
     w = jax.random.uniform(

@@ -43,8 +43,9 @@ other (any shapes numpy broadcasting accepts) and work in float64.
 
 from __future__ import annotations
 
-import jax
 import jax.numpy as jnp
+
+from jaxmark.kernel_cache import kernel
 
 __all__ = [
     "log_ratio",
@@ -60,7 +61,7 @@ def _f64(x):
     return jnp.asarray(x, dtype=jnp.float64)
 
 
-@jax.jit
+@kernel
 def log_ratio(c):
     """L = log((1 + c) / (1 - c)), the width of one cell in log scale (eq. 42).
 
@@ -70,7 +71,7 @@ def log_ratio(c):
     return jnp.log1p(c) - jnp.log1p(-c)
 
 
-@jax.jit
+@kernel
 def cell_edge(j, c, t_min):
     """d^j = t_min ((1 + c) / (1 - c))^j (eq. 42), for integer j >= 0 (any float j works).
 
@@ -79,13 +80,13 @@ def cell_edge(j, c, t_min):
     return _f64(t_min) * jnp.exp(_f64(j) * log_ratio(c))
 
 
-@jax.jit
+@kernel
 def lattice_point(j, c, t_min):
     """q^j = d^j (1 - c) (eq. 44). Shapes broadcast as in :func:`cell_edge`."""
     return cell_edge(j, c, t_min) * (1.0 - _f64(c))
 
 
-@jax.jit
+@kernel
 def lattice_index(z_abs, c, t_min):
     """Index j of the cell P^j that holds ``|z_abs|`` (eq. 43), in closed form.
 
@@ -112,7 +113,7 @@ def lattice_index(z_abs, c, t_min):
     return j.astype(jnp.int64)
 
 
-@jax.jit
+@kernel
 def quantize(z, c, t_min):
     """Q[z] of eq. 46: identity on |z| < t_min, else sign(z) * q^j with |z| in P^j.
 
@@ -128,7 +129,7 @@ def quantize(z, c, t_min):
     return jnp.where(moved, jnp.where(z < 0, -q, q), z)
 
 
-@jax.jit
+@kernel
 def embed_coefficients(u, w, c, t_min, mask=None):
     """Watermark coefficients by eq. 49: wu = Q[u (1 - c w)] / (1 - c w).
 

@@ -67,6 +67,7 @@ import numpy as np
 import scipy.sparse as sp
 from jax.scipy.special import ndtr
 
+from jaxmark.kernel_cache import kernel
 from jaxmark.scheme import lattice as _lattice
 from jaxmark.scheme.bands import band_masks
 from jaxmark.scheme.detection_ratio import band_ratio, quantization_residuals
@@ -127,7 +128,7 @@ def _vote_miss(rho, c):
     return jnp.sum(ev, axis=-1)
 
 
-@jax.jit
+@kernel
 def vote_gain(rho, c):
     """g(rho) = E[v | delta ~ N(0, (rho c)^2)] - E0[v] for a marked coefficient.
 
@@ -150,7 +151,7 @@ _TILT_MAX = 1e8  # the largest tilt weight (rho -> 0); ~1 / E1[1 - v]
 _TILT_STEPS = 90
 
 
-@jax.jit
+@kernel
 def vote_tilt(rho, c):
     """lambda with K0'(lambda) = E1[v]: the exponential tilt of the H0 law of v that
     moves its mean to the marked coefficient's mean at noise rho.
@@ -270,7 +271,7 @@ def noise_scale(u, faces) -> float:
 WEIGHTINGS = ("tilt", "deflection")
 
 
-@functools.partial(jax.jit, static_argnames=("weighting",))
+@functools.partial(kernel, static_argnames=("weighting",))
 def reliability_weights(coeffs, norms, s, c, weighting="tilt"):
     """The weights of D_W at rho = s ||B_k|| / (c |u'_k|) (0 where |u'| = 0):
     ``"tilt"`` (default) :func:`vote_tilt`, the Chernoff-optimal weight for the
@@ -298,7 +299,7 @@ class WeightedStats(NamedTuple):
     n_eff: jax.Array  # (sum omega)^2 / sum omega^2, the effective number of votes
 
 
-@functools.partial(jax.jit, static_argnames=("n_low", "n_high", "band"))
+@functools.partial(kernel, static_argnames=("n_low", "n_high", "band"))
 def _weighted(coeffs, w, c, t_min, omega, *, n_low, n_high, band):
     n_max = int(round(math.sqrt(coeffs.shape[-1]))) - 1
     low, high = band_masks(n_max, n_low, n_high)

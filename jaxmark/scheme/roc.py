@@ -13,6 +13,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
+from jaxmark.kernel_cache import kernel
 from jaxmark.scheme.normal import LN10, log_ndtr
 
 __all__ = [
@@ -51,14 +52,14 @@ def _as_sample(x, name):
     return x
 
 
-@jax.jit
+@kernel
 def _gaussian_fit(d0, d1):
     m0, m1 = jnp.mean(d0), jnp.mean(d1)
     s0, s1 = jnp.std(d0, ddof=1), jnp.std(d1, ddof=1)
     return m0, s0, m1, s1
 
 
-@jax.jit
+@kernel
 def _gaussian_eer(d0, d1):
     m0, s0, m1, s1 = _gaussian_fit(d0, d1)
     delta = m1 - m0
@@ -99,7 +100,7 @@ def gaussian_eer_threshold(d_h0, d_h1):
     return jnp.where(spread > 0, (m0 * s1 + m1 * s0) / jnp.where(spread > 0, spread, 1.0), m0)
 
 
-@jax.jit
+@kernel
 def _empirical_roc(d0, d1):
     s0 = jnp.sort(d0)
     s1 = jnp.sort(d1)

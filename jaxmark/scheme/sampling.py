@@ -36,6 +36,7 @@ import jax.numpy as jnp
 import numpy as np
 import scipy.sparse as sp
 
+from jaxmark.kernel_cache import kernel
 from jaxmark.scheme.keys import watermark_mask
 from jaxmark.spheroidal.legendre import assoc_legendre_unrolled, degrees_orders
 
@@ -109,7 +110,7 @@ def jacobian(l, radius):
     return _like(l, (0.5 * np.pi / radius) ** 2 * sinc)
 
 
-@partial(jax.jit, static_argnums=(2,))
+@partial(kernel, static_argnums=(2,))
 def analysed_basis(lam, phi, n_max):
     """e_nm(lam, phi) (p, r) for the analysed coefficients only (n >= 1, n + m even),
     in the order of :func:`analysed_indices`.
@@ -266,7 +267,7 @@ def point_weight(q, a_xy, weight, radius, width):
     return lq, x, jnp.where(lq < radius, a_xy * weight * jac * tau, 0.0)
 
 
-@partial(jax.jit, static_argnums=(2, 3))
+@partial(kernel, static_argnums=(2, 3))
 def corner_moments(xy, radius, n_max, width):
     """Per face corner, the weighted basis moments of the face quadrature.
 
@@ -378,7 +379,7 @@ def basis_columns(y, zr, zi, n_even, n_max):
     return shifted_legendre(y, n_even), jnp.stack(cols, axis=-1)
 
 
-@partial(jax.jit, static_argnums=(7,))
+@partial(kernel, static_argnums=(7,))
 def point_moments(w, u, y, zr, zi, coef, trig_col, n_max):
     """Reduce rule points to the four sums that give the coefficients.
 
@@ -410,7 +411,7 @@ def coefficients_from_sums(parts) -> np.ndarray:
     return (s_eu - s_e * (s_wu / s_w)) / (2 * np.pi)
 
 
-@partial(jax.jit, static_argnums=(3,))
+@partial(kernel, static_argnums=(3,))
 def face_points(xy, uc, radius, width):
     """The rule points of one chunk of faces, as :func:`point_moments` takes them
     ((7 F,) each, rule point by rule point)."""

@@ -20,6 +20,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
+from jaxmark.kernel_cache import kernel
 from jaxmark.scheme.normal import LN10, MILLS, log_ndtr
 
 __all__ = ["h0_v_moments", "log_tail_saddlepoint", "threshold_for_pfa_saddlepoint"]
@@ -37,7 +38,7 @@ def _f64(x):
     return jnp.asarray(x, dtype=jnp.float64)
 
 
-@jax.jit
+@kernel
 def h0_v_moments(c):
     """(mean, variance) of v under H0 when x = |u'(1-cw)| is uniform within its cell.
 
@@ -294,7 +295,7 @@ def _sp_solve(d, mod: _SPModel):
     return t
 
 
-@jax.jit
+@kernel
 def log_tail_saddlepoint(d, a, mask, c):
     """ln P(sum a_i v_i >= d sum a_i | H0), saddlepoint (Lugannani-Rice) approximation.
 
@@ -360,7 +361,7 @@ def threshold_for_pfa_saddlepoint(pfa_or_log10, a, mask, c, *, log10=None):
     return _threshold_saddlepoint(_f64(pfa_or_log10), a, mask, c, log10)
 
 
-@partial(jax.jit, static_argnums=4)
+@partial(kernel, static_argnums=4)
 def _threshold_saddlepoint(x, a, mask, c, log10):
     """:func:`threshold_for_pfa_saddlepoint`, the reading of x included (one compiled
     kernel: each eager operation is a kernel of its own to trace and load)."""

@@ -41,6 +41,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxmark.kernel_cache import kernel
+
 __all__ = ["cartesian_to_jacobi", "du_direction", "jacobi_to_cartesian"]
 
 _TWO_PI = 2.0 * jnp.pi
@@ -107,7 +109,7 @@ def cartesian_to_jacobi(xyz: jax.Array, eps: float) -> tuple[jax.Array, jax.Arra
     return tuple(jax.device_put(np.asarray(a)[:n].reshape(shape)) for a in out)
 
 
-@jax.jit
+@kernel
 def _cartesian_to_jacobi(xyz: jax.Array, eps: float) -> tuple[jax.Array, jax.Array, jax.Array]:
     """The kernel of :func:`cartesian_to_jacobi` (one compilation per shape)."""
     xyz = jnp.asarray(xyz, dtype=jnp.float64)
@@ -143,7 +145,7 @@ def _safe_sqrt(v: jax.Array) -> jax.Array:
     return jnp.where(pos, jnp.sqrt(jnp.where(pos, v, 1.0)), 0.0)
 
 
-@jax.jit
+@kernel
 def jacobi_to_cartesian(lam: jax.Array, phi: jax.Array, u: jax.Array, eps: float) -> jax.Array:
     """Jacobi ellipsoidal coordinates to Cartesian points (eqs 5-7).
 
@@ -167,7 +169,7 @@ def jacobi_to_cartesian(lam: jax.Array, phi: jax.Array, u: jax.Array, eps: float
     return jnp.stack([x, y, z], axis=-1)
 
 
-@jax.jit
+@kernel
 def du_direction(lam: jax.Array, phi: jax.Array, u: jax.Array, eps: float) -> jax.Array:
     """Derivative ``d xyz / du`` at fixed ``lam, phi``, shape ``(..., 3)``.
 

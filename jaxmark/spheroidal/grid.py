@@ -31,6 +31,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxmark.kernel_cache import kernel
+
 __all__ = ["HemisphereGrid", "hemisphere_grid", "patch_to_sphere", "sphere_to_patch"]
 
 _TWO_PI = 2.0 * np.pi
@@ -129,7 +131,7 @@ def hemisphere_grid(n_phi: int = 64, n_lambda: int = 128) -> HemisphereGrid:
     )
 
 
-@jax.jit
+@kernel
 def patch_to_sphere(l: jax.Array, xi: jax.Array, L_M: float) -> tuple[jax.Array, jax.Array]:
     """Patch coordinates to the northern hemisphere (eq. 34 and ``lam = xi``, eq. 33).
 
@@ -149,7 +151,7 @@ def patch_to_sphere(l: jax.Array, xi: jax.Array, L_M: float) -> tuple[jax.Array,
     return phi, lam
 
 
-@jax.jit
+@kernel
 def sphere_to_patch(phi: jax.Array, lam: jax.Array, L_M: float) -> tuple[jax.Array, jax.Array]:
     """Sphere coordinates to patch coordinates (eq. 32 and ``xi = lam``, eq. 31).
 

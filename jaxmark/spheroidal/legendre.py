@@ -25,6 +25,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxmark.kernel_cache import kernel
+
 __all__ = [
     "assoc_legendre",
     "assoc_legendre_unrolled",
@@ -201,7 +203,7 @@ def _assoc_legendre_ts(
     return p * parity
 
 
-@functools.partial(jax.jit, static_argnames="n_max")
+@functools.partial(kernel, static_argnames="n_max")
 def assoc_legendre(t: jax.Array, n_max: int) -> jax.Array:
     """Fully normalized associated Legendre functions ``P*_nm(t)`` (no Condon-Shortley phase).
 
@@ -279,7 +281,7 @@ def _legendre_phi_jvp(n_max, primals, tangents):
     return p, dp_dtheta * scale
 
 
-@functools.partial(jax.jit, static_argnames="n_max")
+@functools.partial(kernel, static_argnames="n_max")
 def real_harmonics(lam: jax.Array, phi: jax.Array, n_max: int) -> jax.Array:
     """Real surface harmonics ``e_nm(lam, phi)`` of eq. 12 in the flat layout.
 

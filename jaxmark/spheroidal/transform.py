@@ -35,6 +35,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxmark.kernel_cache import kernel
+
 from .grid import HemisphereGrid, hemisphere_grid
 from .legendre import (
     _assoc_legendre_ts,
@@ -105,7 +107,7 @@ jax.tree_util.register_dataclass(
 
 
 # jitted, so building a plan costs one compilation per (n_phi, n_max), not dozens of eager ops
-_legendre_table = jax.jit(_assoc_legendre_ts, static_argnames="n_max")
+_legendre_table = kernel(_assoc_legendre_ts, static_argnames="n_max")
 
 
 def make_plan(
@@ -246,7 +248,7 @@ def _inverse_grid(plan: TransformPlan, coeffs: jax.Array) -> jax.Array:
     return _lam_synthesis(plan, g)
 
 
-@jax.jit
+@kernel
 def forward_grid(plan: TransformPlan, values: jax.Array) -> jax.Array:
     """Forward transform (eq. 22) of one mirror-symmetric patch sampled on the plan's grid.
 
@@ -263,7 +265,7 @@ def forward_grid(plan: TransformPlan, values: jax.Array) -> jax.Array:
     return _forward_batch(plan, jnp.asarray(values)[None])[0]
 
 
-@jax.jit
+@kernel
 def inverse_grid(plan: TransformPlan, coeffs: jax.Array) -> jax.Array:
     """Synthesis (eq. 13) of one patch on the plan's northern grid.
 
@@ -280,7 +282,7 @@ def inverse_grid(plan: TransformPlan, coeffs: jax.Array) -> jax.Array:
     return _inverse_grid(plan, coeffs)
 
 
-@jax.jit
+@kernel
 def forward_grid_batch(plan: TransformPlan, values: jax.Array) -> jax.Array:
     """:func:`forward_grid` over a leading patch axis: ``(B, n_phi, n_lambda) -> (B, n_coefs)``.
 
@@ -293,7 +295,7 @@ def forward_grid_batch(plan: TransformPlan, values: jax.Array) -> jax.Array:
     return _forward_batch(plan, values)
 
 
-@jax.jit
+@kernel
 def inverse_grid_batch(plan: TransformPlan, coeffs: jax.Array) -> jax.Array:
     """:func:`inverse_grid` over a leading patch axis: ``(B, n_coefs) -> (B, n_phi, n_lambda)``."""
     if jnp.ndim(coeffs) != 2:
@@ -301,7 +303,7 @@ def inverse_grid_batch(plan: TransformPlan, coeffs: jax.Array) -> jax.Array:
     return jax.vmap(_inverse_grid, in_axes=(None, 0))(plan, coeffs)
 
 
-@functools.partial(jax.jit, static_argnames="n_max")
+@functools.partial(kernel, static_argnames="n_max")
 def basis_points(lam: jax.Array, phi: jax.Array, n_max: int) -> jax.Array:
     """Analysis basis of the symmetric transform at scattered points.
 
@@ -322,7 +324,7 @@ def basis_points(lam: jax.Array, phi: jax.Array, n_max: int) -> jax.Array:
     return e * scale
 
 
-@functools.partial(jax.jit, static_argnames="n_max")
+@functools.partial(kernel, static_argnames="n_max")
 def forward_points(
     lam: jax.Array, phi: jax.Array, weights: jax.Array, values: jax.Array, n_max: int
 ) -> jax.Array:
@@ -346,7 +348,7 @@ def forward_points(
     return basis_points(lam, phi, n_max).T @ wv
 
 
-@functools.partial(jax.jit, static_argnames="n_max")
+@functools.partial(kernel, static_argnames="n_max")
 def synthesize_points(coeffs: jax.Array, lam: jax.Array, phi: jax.Array, n_max: int) -> jax.Array:
     """Synthesis (eq. 13) at arbitrary points.
 
@@ -365,7 +367,7 @@ def synthesize_points(coeffs: jax.Array, lam: jax.Array, phi: jax.Array, n_max: 
     return real_harmonics(lam, phi, n_max) @ coeffs
 
 
-@functools.partial(jax.jit, static_argnames="n_max")
+@functools.partial(kernel, static_argnames="n_max")
 def synthesize_difference(
     new_coeffs: jax.Array,
     old_coeffs: jax.Array,

@@ -44,6 +44,7 @@ import numpy as np
 import optax
 
 from jaxmark.attacks import ATTACKS
+from jaxmark.kernel_cache import kernel
 from jaxmark.mesh.mesh_type import Mesh
 from jaxmark.metrics import mrms as metro_mrms
 from jaxmark.scheme import embedder as _embedder
@@ -166,7 +167,7 @@ def _loss(kind, x, args):
     return _surrogate_loss(x, *args, kind)
 
 
-@functools.partial(jax.jit, static_argnames=("kind", "norm", "lr", "steps"))
+@functools.partial(kernel, static_argnames=("kind", "norm", "lr", "steps"))
 def _step(z, state, args, geometry, *, kind, norm, lr, steps):
     x0, normals, weights, scale = geometry
     opt = _optimizer(weights, norm, lr, steps)
@@ -175,7 +176,7 @@ def _step(z, state, args, geometry, *, kind, norm, lr, steps):
     return _project(optax.apply_updates(z, upd), weights, norm), state, val
 
 
-@functools.partial(jax.jit, static_argnames=("kind",))
+@functools.partial(kernel, static_argnames=("kind",))
 def _value(z, args, geometry, *, kind):
     x0, normals, _, scale = geometry
     return _loss(kind, x0 + (scale * z)[:, None] * normals, args)

@@ -13,6 +13,7 @@ import jax.numpy as jnp
 import numpy as np
 import scipy.linalg as sla
 
+from jaxmark.kernel_cache import kernel
 from jaxmark.mesh.geometry import vertex_areas
 from jaxmark.scheme.analysis import Analyzer
 from jaxmark.scheme.embedder import watermarks
@@ -138,7 +139,7 @@ def expected_proxy(problem: TuneProblem, strengths_by_degree) -> float:
     return float(np.sqrt(np.sum(c**2 * problem.energies())))
 
 
-@jax.jit
+@kernel
 def _realized_proxy2(problem, c_deg):
     c = jnp.asarray(c_deg)[problem.degree]
     total = 0.0

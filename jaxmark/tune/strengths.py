@@ -64,6 +64,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
+from jaxmark.kernel_cache import kernel
 from jaxmark.scheme.params import Params
 from jaxmark.tune._progress import progress
 from jaxmark.tune.model import budget_strengths, initial_theta, margins, objective, tuned_mask
@@ -119,7 +120,7 @@ class StepInfo(NamedTuple):
     strengths: jax.Array
 
 
-@functools.partial(jax.jit, static_argnames=("optimizer", "hyper"))
+@functools.partial(kernel, static_argnames=("optimizer", "hyper"))
 def _update(problem, state, budget, energies, *, optimizer, hyper):
     worst, temperature, n_samples, c_min, c_max = hyper
 
@@ -137,7 +138,7 @@ def _update(problem, state, budget, energies, *, optimizer, hyper):
     return TunerState(theta, opt_state, key, state.step + 1), info
 
 
-@functools.partial(jax.jit, static_argnames=("n_samples",))
+@functools.partial(kernel, static_argnames=("n_samples",))
 def _evaluate_c(problem, c_deg, key, *, n_samples):
     return margins(problem, c_deg, key, n_samples)
 

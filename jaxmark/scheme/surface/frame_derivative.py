@@ -15,6 +15,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxmark.kernel_cache import kernel
 from jaxmark.scheme.sampling import RULE_POINTS, RULE_WEIGHTS
 from jaxmark.scheme.surface.layout import (
     CENTRE_STEPS,
@@ -137,7 +138,7 @@ def _along(jac, dirs):
     return jnp.einsum("tpcd,pcd->tpc", jac, dirs)
 
 
-@jax.jit
+@kernel
 def window_jacobian(near, win, point, direction, reference, radius):
     """(head (12,), d head / d near, d head / d win) of :func:`window_of_surface`; near
     and win are (corners, mask, directions (P, 3, 3)) triples, and each derivative
@@ -170,7 +171,7 @@ def window_jacobian(near, win, point, direction, reference, radius):
     return head, jn, jw
 
 
-@jax.jit
+@kernel
 def curvature_jacobian(inner, cut, head, radius):
     """(d k / d head (12,), d k / d inner (P, 3), d k / d cut (Q, 3)) of
     :func:`curvature_of_surface`, inner and cut (corners, mask, directions) triples,

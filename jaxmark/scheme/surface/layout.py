@@ -56,6 +56,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
+from jaxmark.kernel_cache import kernel
 from jaxmark.scheme.sampling import RULE_POINTS, RULE_WEIGHTS, composite_rule
 from jaxmark.scheme.surface.window import WindowTable
 
@@ -110,7 +111,7 @@ def draw_candidates(streams, n: int, radius_min: float, radius_max: float) -> Ca
     return Candidates(points=d * rad[:, None], radii=r, references=ref)
 
 
-@partial(jax.jit, static_argnums=3)
+@partial(kernel, static_argnums=3)
 def _draws(centres, radii, reference, n, radius_min, radius_max):
     """The random draws of :func:`draw_candidates`, in one compiled kernel (each eager
     draw was a kernel of its own to trace and load in every new process)."""

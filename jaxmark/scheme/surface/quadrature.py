@@ -48,6 +48,7 @@ import jax.numpy as jnp
 import numpy as np
 import scipy.sparse as sp
 
+from jaxmark.kernel_cache import kernel
 from jaxmark.scheme.sampling import (
     RULE_POINTS,
     RULE_WEIGHTS,
@@ -160,7 +161,7 @@ def _point(beta, xs, frame, width):
     return w, u, q, l, jnp.minimum(x, 0.5 * np.pi)
 
 
-@partial(jax.jit, static_argnums=(2,))
+@partial(kernel, static_argnums=(2,))
 def _rule_points(xs, frame, width):
     """The rule points of one chunk of faces (corners xs (F, 3, 3)), as
     :func:`~jaxmark.scheme.sampling.point_moments` takes them: the weight, the height
@@ -225,7 +226,7 @@ def face_jet(xs, tangents, frame, ubar, coef, trig_col, n_max, width, n_rule=7):
     return (h_d, wu_d, w_d), (d_h, ds_wu, ds_w)
 
 
-@partial(jax.jit, static_argnums=(4, 5))
+@partial(kernel, static_argnums=(4, 5))
 def _jet_points(xs, tangents, frame, ubar, width, n_rule):
     """:func:`face_jet`'s first kernel. Per rule point (stacked on a leading axis of 7):
     the basis' numbers (y, Re z, Im z) and their derivatives along q_x and q_y, (3, F)
@@ -272,7 +273,7 @@ def _jet_points(xs, tangents, frame, ubar, width, n_rule):
     return stack, [jnp.stack(t) for t in zip(*weights, strict=True)], (wu_d.T, w_d.T, ds_wu, ds_w)
 
 
-@partial(jax.jit, static_argnums=(4,))
+@partial(kernel, static_argnums=(4,))
 def _jet_sums(numbers, weights, coef, trig_col, n_max):
     """:func:`face_jet`'s second kernel: the basis and its derivatives along q at
     every rule point from :func:`_jet_points`' numbers, summed with its weights:

@@ -30,6 +30,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxmark.kernel_cache import kernel
 from jaxmark.scheme.sampling import RULE_POINTS, RULE_WEIGHTS
 
 CHUNK_FACES = 512
@@ -128,7 +129,7 @@ def padded_count(n: int, smallest: int) -> int:
     return m
 
 
-@jax.jit
+@kernel
 def _table(vertices, faces):
     """The chunked arrays of :class:`WindowTable` from the (padded) vertices and the
     faces in Morton order (padded to a whole number of chunks), on the device in one
@@ -152,7 +153,7 @@ def _table(vertices, faces):
     return x1, jnp.sum(x * x, axis=2), log_area, cen, jnp.sum(cen * cen, axis=2), nrm
 
 
-@partial(jax.jit, static_argnames="n_steps")
+@partial(kernel, static_argnames="n_steps")
 def _window_steps(x1, sq, log_area, cen, csq, nrm, idx, n, c0, point, r, s, reach, n_steps):
     """See :meth:`WindowTable.steps` and :func:`_table` for the arrays; the first n of
     idx are the chunks to visit (a loop of dynamic length: no padded chunk costs a
