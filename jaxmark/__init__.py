@@ -7,8 +7,9 @@ Multimedia 11(1), 2009.
 Importing jaxmark turns on JAX's float64 mode (``jax_enable_x64``): every
 array the package makes is float64 unless a caller asks otherwise. It also
 keeps XLA's compiled kernels in a persistent cache (``~/.cache/jaxmark/xla``;
-``JAXMARK_CACHE_DIR`` moves it, ``JAXMARK_CACHE_DIR=off`` turns it off). The public
-names below are imported on first use.
+``JAXMARK_CACHE_DIR`` moves it, ``JAXMARK_CACHE_DIR=off`` turns it off), and beside it
+their executables, which a new process reads without tracing
+(:mod:`jaxmark.kernel_cache`). The public names below are imported on first use.
 """
 
 from typing import TYPE_CHECKING
