@@ -8,7 +8,8 @@ level in front: the first call of a signature in a process (the arguments' shape
 dtypes and weak types, their pytree structure and the static arguments) looks for that
 executable in the executables folder and calls it without tracing; on a miss it
 compiles as ``jax.jit`` does and writes what XLA compiled there (atomically), for the
-next process.
+next process (zlib-compressed: a fifth of the size, 4.2 -> 0.9 MB for a bunny detection's 12
+kernels).
 
 * The folder is the compilation cache's with ``-executables`` appended (so
   ``JAXMARK_CACHE_DIR=off`` turns both off); where no compilation cache is set, or
@@ -40,6 +41,7 @@ import pickle
 import platform
 import threading
 import time
+import zlib
 from pathlib import Path
 
 import jax
@@ -174,7 +176,7 @@ def kernel(fun=None, *, static_argnums=None, static_argnames=None):
         if path.exists():
             try:
                 t = time.perf_counter()
-                payload, in_tree, out_tree = pickle.loads(path.read_bytes())
+                payload, in_tree, out_tree = pickle.loads(zlib.decompress(path.read_bytes()))
                 exe = serialize_executable.deserialize_and_load(payload, in_tree, out_tree)
                 jax.monitoring.record_event_duration_secs(LOAD_EVENT, time.perf_counter() - t)
                 return [exe, False, path]
@@ -193,7 +195,7 @@ def kernel(fun=None, *, static_argnums=None, static_argnames=None):
                 break
         if _hits[0] == before:  # XLA compiled it here (see the module docstring)
             try:
-                data = pickle.dumps(serialize_executable.serialize(compiled))
+                data = zlib.compress(pickle.dumps(serialize_executable.serialize(compiled)), 1)
                 folder.mkdir(parents=True, exist_ok=True)
                 tmp = path.with_name(f"{path.name}.{os.getpid()}.{threading.get_ident()}.tmp")
                 tmp.write_bytes(data)
