@@ -12,12 +12,15 @@ next process (zlib-compressed: a fifth of the size, 4.2 -> 0.9 MB for a bunny de
 kernels).
 
 * The folder is the compilation cache's with ``-executables`` appended (so
-  ``JAXMARK_CACHE_DIR=off`` turns both off); where no compilation cache is set, or
-  the folder cannot be written, a kernel is plain ``jax.jit``.
+  ``JAXMARK_CACHE_DIR=off`` turns both off); where no compilation cache is set, a
+  kernel is plain ``jax.jit``, and a folder that cannot be written is only read (a
+  failed write is not an error).
 * An entry's name hashes the signature with the kernel's module and name, the source
   of every jaxmark module, the versions of JAX and jaxlib, the backend, the device and
   the CPU's model and flags, ``jax_enable_x64`` and ``XLA_FLAGS``: code or a machine
-  that could compile differently finds nothing.
+  that could compile differently finds nothing. Nothing is ever evicted: the entries of
+  an older jaxmark or JAX stay until the folder is removed (as JAX's own cache does by
+  default).
 * Only an executable XLA compiled in this process is written: on CPU one that JAX's own
   cache loaded does not serialize whole (a later process failed with "Function ...
   not found"). An entry that cannot be read, or whose first call fails, is removed and
