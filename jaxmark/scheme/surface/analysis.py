@@ -58,7 +58,6 @@ from jaxmark.scheme.surface.layout import (
     segment_distance,
 )
 from jaxmark.scheme.surface.quadrature import (
-    JET_RULE,
     JET_TAPER_LEVEL,
     patch_coefficients,
     patch_derivatives,
@@ -416,10 +415,9 @@ class SurfaceAnalyzer:
         through the quadrature (the frame held) and through the patch frame, which
         follows the surface (:func:`~jaxmark.scheme.surface.frame_derivative.frame_of_surface`)."""
         p, f = self.params, self.faces
-        # The maps only steer the loop's steps: the taper band unrefined (JET_TAPER_LEVEL),
-        # the faces on JET_RULE.
+        # The maps only steer the loop's steps: the taper band unrefined (JET_TAPER_LEVEL).
         direct, g = patch_derivatives(
-            y, f, q.faces, dirs, q.frame, p.n_high, p.taper, JET_TAPER_LEVEL, JET_RULE
+            y, f, q.faces, dirs, q.frame, p.n_high, p.taper, JET_TAPER_LEVEL
         )
         sets = [padded_corners(y, f, idx) for idx in q.frame.support]
         jacs = frame_jacobian(

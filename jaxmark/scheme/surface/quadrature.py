@@ -90,19 +90,6 @@ iterations with the band unrefined in the maps (one tube key 10 -> 9), MRMS with
 (``benchmarks/results/surface/speed/session21/``)."""
 
 
-JET_RULES = {
-    7: (RULE_POINTS, RULE_WEIGHTS),
-    3: (np.array([[2 / 3, 1 / 6, 1 / 6], [1 / 6, 2 / 3, 1 / 6], [1 / 6, 1 / 6, 2 / 3]]),
-        np.full(3, 1 / 3)),
-    1: (np.array([[1 / 3, 1 / 3, 1 / 3]]), np.ones(1)),
-}  # fmt: skip
-"""Rules the derivative maps can take, by their number of points: Radon's 7-point
-degree-5 rule (the coefficients' own), Strang and Fix's 3-point degree-2 rule, the
-centroid."""
-JET_RULE = 7
-"""The rule of the embedder's derivative maps (a key of ``JET_RULES``)."""
-
-
 def _levels(longest, edge):
     """The least level that makes sub-edges of faces with longest edge ``longest`` at
     most ``edge`` long."""
@@ -192,7 +179,7 @@ def face_sums(xs, frame, coef, trig_col, n_max, width):
     return point_moments(*_rule_points(xs, frame, float(width)), coef, trig_col, n_max)
 
 
-def face_jet(xs, tangents, frame, ubar, coef, trig_col, n_max, width, n_rule=7):
+def face_jet(xs, tangents, frame, ubar, coef, trig_col, n_max, width):
     """The derivatives of one chunk's quadrature, in one pass over its rule points.
 
     The integrand at a rule point depends on the vertices and on the patch frame
@@ -220,14 +207,14 @@ def face_jet(xs, tangents, frame, ubar, coef, trig_col, n_max, width, n_rule=7):
         with respect to c, e1, e2, nu, k.
     """
     numbers, weights, (wu_d, w_d, ds_wu, ds_w) = _jet_points(
-        xs, tangents, frame, ubar, float(width), n_rule
+        xs, tangents, frame, ubar, float(width)
     )
     h_d, d_h = _jet_sums(numbers, weights, coef, trig_col, n_max)
     return (h_d, wu_d, w_d), (d_h, ds_wu, ds_w)
 
 
-@partial(kernel, static_argnums=(4, 5))
-def _jet_points(xs, tangents, frame, ubar, width, n_rule):
+@partial(kernel, static_argnums=(4,))
+def _jet_points(xs, tangents, frame, ubar, width):
     """:func:`face_jet`'s first kernel. Per rule point (stacked on a leading axis of 7):
     the basis' numbers (y, Re z, Im z) and their derivatives along q_x and q_y, (3, F)
     and (2, 3, F); the weights the basis and its two derivatives take in each face's
@@ -244,10 +231,9 @@ def _jet_points(xs, tangents, frame, ubar, width, n_rule):
         l = jnp.hypot(q[:, 0], q[:, 1])
         return jnp.stack(basis_point(q, l, jnp.minimum(0.5 * np.pi * l / radius, 0.5 * np.pi)))
 
-    rule_points, rule_weights = JET_RULES[n_rule]
-    for k in range(n_rule):
+    for k in range(len(RULE_WEIGHTS)):
 
-        def scalars(y, h, beta=rule_points[k], rw=rule_weights[k]):
+        def scalars(y, h, beta=RULE_POINTS[k], rw=RULE_WEIGHTS[k]):
             w, u, q, _, _ = _point(beta, y, jnp.concatenate([h, tail]), width)
             return w * rw, u, q
 
@@ -330,9 +316,8 @@ def patch_coefficients(xs_all, frame, n_max: int, width: float) -> np.ndarray:
 
 
 def patch_derivatives(
-    x, faces, patch, dirs, frame, n_max: int, width: float, taper_level: int = TAPER_LEVEL,
-    jet_rule: int = 7,
-):  # fmt: skip
+    x, faces, patch, dirs, frame, n_max: int, width: float, taper_level: int = TAPER_LEVEL
+):
     """The derivatives of a patch's coefficients: (:class:`PatchMap` with respect to
     the motion of its vertices along ``dirs``, the patch frame held; (r, 13) with
     respect to the frame's c, e1, e2, nu, k). ``x`` (n, 3) normalized positions,
@@ -367,7 +352,7 @@ def patch_derivatives(
     )
     jets = [
         face_jet(xc, jax.device_put(ds[k * JET_CHUNK : (k + 1) * JET_CHUNK]), fv, ubar, coef,
-                 trig_col, n_max, float(width), jet_rule)
+                 trig_col, n_max, float(width))
         for k, xc in enumerate(chunks)
     ]  # fmt: skip
     d_frame, mat, d_ubar = None, 0.0, 0.0
